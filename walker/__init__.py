@@ -1,0 +1,10 @@
+"""walker: a robotics-style kinematic human model (Emiris et al.) that walks.
+
+Arms are 6R elbow manipulators, legs 6R dual-elbow manipulators (Denavit-Hartenberg chains with closed-form
+inverse kinematics); a task-level gait planner moves them. Pure NumPy: rendering lives in ``mitsuba_scenes``.
+"""
+
+from .motion import JOINT_GROUPS, SEGMENTS, Motion
+
+__all__ = ["Motion", "SEGMENTS", "JOINT_GROUPS"]
+__version__ = "0.1.0"

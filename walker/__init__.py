@@ -4,7 +4,7 @@ Arms are 6R elbow manipulators, legs 6R dual-elbow manipulators (Denavit-Hartenb
 inverse kinematics); a task-level gait planner moves them. Pure NumPy: rendering lives in ``mitsuba_scenes``.
 """
 
-from .motion import JOINT_GROUPS, SEGMENTS, Motion
+from .motion import JOINT_GROUPS, PARENTS, SEGMENTS, Motion
 
-__all__ = ["Motion", "SEGMENTS", "JOINT_GROUPS"]
+__all__ = ["Motion", "SEGMENTS", "PARENTS", "JOINT_GROUPS"]
 __version__ = "0.1.0"

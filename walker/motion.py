@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["SEGMENTS", "JOINT_GROUPS", "Motion"]
+__all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "Motion"]
 
 #: The 16 ellipsoids of Section 5, in array order.
 SEGMENTS: tuple[str, ...] = (
@@ -20,6 +20,15 @@ SEGMENTS: tuple[str, ...] = (
     "left_upper_arm", "left_forearm", "left_hand",
     "right_thigh", "right_shank", "right_foot",
     "left_thigh", "left_shank", "left_foot",
+)
+
+#: Parent of each segment in the kinematic tree (index into SEGMENTS, -1 for the root, the waist).
+PARENTS: tuple[int, ...] = (
+    2, 3, 1, -1,
+    2, 4, 5,
+    2, 7, 8,
+    3, 10, 11,
+    3, 13, 14,
 )
 
 #: Keys of ``Motion.joints``: the six subsystems of Section 3.1.
@@ -41,6 +50,8 @@ class Motion:
     body : (F, 4, 4) pose of {B} in {W}.
     phase : mapping ``"right"``/``"left"`` to (F,) int leg-phase labels (see ``walker.gait.PHASES``).
     contact : mapping ``"right"``/``"left"`` to (F,) bool, foot on the floor.
+    anchors : (16, 3) or None; the point where each segment joins its parent (``PARENTS``), in the
+        segment's local ellipsoid coordinates, metres (the waist's is the {B} origin). Used by exports.
     meta : free-form scalars describing how the motion was made (speed, stature, cycle timing...).
     """
 
@@ -53,6 +64,7 @@ class Motion:
     body: np.ndarray
     phase: Mapping[str, np.ndarray]
     contact: Mapping[str, np.ndarray]
+    anchors: np.ndarray | None = None
     meta: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self):

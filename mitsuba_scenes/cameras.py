@@ -1,0 +1,200 @@
+"""Camera placement for a walk: the paper's 45 degree and side views (Figs. 11, 12), front, or explicit.
+
+A named view is a direction relative to the walking direction: azimuth (degrees in the ground plane from the
+walking direction toward the walker's left) and elevation (degrees above the horizontal through the target).
+The target is at half the figure's height, above the {B} origin of the frame (``track=True``) or above the
+middle of the whole walk (``track=False``, one fixed camera that frames every frame). {W}: z up, floor z = 0;
+metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+from walker._validation import check_range
+
+from .scene import Camera
+
+__all__ = ["ViewSpec", "VIEWS", "CAMERA_OPTIONS", "DEFAULT_FOV_DEG", "DEFAULT_FILL", "walk_direction",
+           "figure_height", "figure_bounds", "view_camera", "camera_for", "floor_extent"]
+
+
+@dataclass(frozen=True)
+class ViewSpec:
+    """A named view: azimuth from the walking direction toward the walker's left, elevation; degrees."""
+
+    azimuth_deg: float
+    elevation_deg: float
+
+
+#: Built-in views. "45": ahead-left at 45 degrees, slightly above (Fig. 11); "side": from the walker's left,
+#: level with the target at half the figure height, about hip height (Fig. 12); "front": from ahead.
+VIEWS: Mapping[str, ViewSpec] = MappingProxyType({
+    "45": ViewSpec(45.0, 20.0),
+    "side": ViewSpec(90.0, 0.0),
+    "front": ViewSpec(0.0, 10.0),
+})
+
+#: Keyword options of :func:`view_camera` that ``scene.describe`` forwards.
+CAMERA_OPTIONS: tuple[str, ...] = ("track", "distance_m", "fov_deg", "azimuth_deg", "elevation_deg", "fill",
+                                   "near_clip")
+
+DEFAULT_FOV_DEG = 40.0
+DEFAULT_FILL = 0.6
+_Z = np.array([0.0, 0.0, 1.0])
+_CORNER_BITS = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], dtype=bool)
+
+
+def walk_direction(motion) -> np.ndarray:
+    """Unit horizontal (3,) walking direction in {W}: from the first to the last {B} origin.
+
+    Falls back to the horizontal part of {B}'s x axis (forward) at frame 0 for a walk that does not move,
+    and to +x if that is vertical.
+    """
+    p = motion.body[:, :3, 3]
+    d = p[-1] - p[0]
+    d[2] = 0.0
+    if np.linalg.norm(d) < 1e-6:
+        d = np.array(motion.body[0, :3, 0], dtype=np.float64)
+        d[2] = 0.0
+        if np.linalg.norm(d) < 1e-6:
+            d = np.array([1.0, 0.0, 0.0])
+    return d / np.linalg.norm(d)
+
+
+def figure_bounds(motion) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned bounds of the figure per frame: (lo, hi), each (F, 3) metres in {W}.
+
+    Exact for ellipsoids: the half extent along world axis i is sqrt(sum_k (R_ik a_k)^2).
+    """
+    a = motion.semi_axes if motion.semi_axes.ndim == 3 else motion.semi_axes[None]
+    half = np.sqrt(np.sum((motion.rotations * a[..., None, :]) ** 2, axis=-1))
+    return (motion.centers - half).min(axis=1), (motion.centers + half).max(axis=1)
+
+
+def figure_height(motion) -> float:
+    """Highest point of the figure over the whole walk, metres above the floor (at least 0.1)."""
+    return max(float(figure_bounds(motion)[1][:, 2].max()), 0.1)
+
+
+def _eye_direction(direction: np.ndarray, azimuth_deg: float, elevation_deg: float) -> np.ndarray:
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    left = np.cross(_Z, direction)
+    horiz = math.cos(az) * direction + math.sin(az) * left
+    return math.cos(el) * horiz + math.sin(el) * _Z
+
+
+def view_camera(motion, frame: int, view: str, width: int, height: int, *, track: bool = True,
+                distance_m: float | None = None, fov_deg: float = DEFAULT_FOV_DEG,
+                azimuth_deg: float | None = None, elevation_deg: float | None = None,
+                fill: float = DEFAULT_FILL, near_clip: float = 0.01) -> Camera:
+    """The camera of a named view at ``frame``.
+
+    Parameters
+    ----------
+    motion : walker.Motion; frame : frame index (validated by the caller).
+    view : a key of :data:`VIEWS`.
+    width, height : pixels.
+    track : True: target above this frame's {B} origin; False: one fixed camera for the whole walk.
+    distance_m : eye-target distance; default (tracking) so the figure height fills ``fill`` of the image
+        height, (fixed) the smallest distance at which every frame's figure bounding box lies inside the
+        central ``fill`` fraction (0.9 at least horizontally) of the image.
+    fov_deg : horizontal field of view, degrees in (0, 180).
+    azimuth_deg, elevation_deg : override the view's direction (degrees; elevation in [-89, 89]).
+    fill : in (0, 1].
+    near_clip : metres.
+
+    Raises
+    ------
+    ValueError
+        for an unknown ``view`` (listing the allowed values) or out-of-range options.
+    """
+    if not isinstance(view, str) or view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(repr(v) for v in VIEWS)}, a Camera or a tuple "
+                         f"(eye, target, up, fov_deg); got {view!r}")
+    if not isinstance(track, (bool, np.bool_)):
+        raise ValueError(f"track must be True or False, got {track!r}")
+    spec = VIEWS[view]
+    az = spec.azimuth_deg if azimuth_deg is None else check_range(azimuth_deg, -360.0, 360.0, "azimuth_deg",
+                                                                   unit="degrees")
+    el = spec.elevation_deg if elevation_deg is None else check_range(elevation_deg, -89.0, 89.0,
+                                                                       "elevation_deg", unit="degrees")
+    fov = check_range(fov_deg, 0.0, 180.0, "fov_deg", unit="degrees", lo_open=True, hi_open=True)
+    fill = check_range(fill, 0.0, 1.0, "fill", lo_open=True)
+    direction = walk_direction(motion)
+    height_m = figure_height(motion)
+    eye_dir = _eye_direction(direction, az, el)
+    origins = motion.body[:, :3, 3]
+    if track:
+        target = np.array([origins[frame, 0], origins[frame, 1], 0.5 * height_m])
+    else:
+        lo, hi = figure_bounds(motion)
+        mid = 0.5 * (lo.min(axis=0) + hi.max(axis=0))
+        target = np.array([mid[0], mid[1], 0.5 * height_m])
+
+    def make(dist: float) -> Camera:
+        return Camera(target + dist * eye_dir, target, _Z, fov, width, height, near_clip)
+
+    if distance_m is not None:
+        return make(check_range(distance_m, 0.0, 1e5, "distance_m", unit="m", lo_open=True))
+    ty = math.tan(math.radians(fov) / 2.0) * height / width
+    dist = height_m / (2.0 * fill * ty)
+    if track:
+        return make(dist)
+    lo, hi = figure_bounds(motion)
+    corners = np.where(_CORNER_BITS[None], hi[:, None, :], lo[:, None, :]).reshape(-1, 3)
+    fill_x = max(fill, 0.9)
+    if not _fits(make(dist), corners, fill_x, fill):
+        lo_d, hi_d = dist, dist * 2.0
+        for _ in range(60):
+            if _fits(make(hi_d), corners, fill_x, fill):
+                break
+            lo_d, hi_d = hi_d, hi_d * 2.0
+        for _ in range(40):
+            mid_d = 0.5 * (lo_d + hi_d)
+            lo_d, hi_d = (lo_d, mid_d) if _fits(make(mid_d), corners, fill_x, fill) else (mid_d, hi_d)
+        dist = hi_d
+    return make(dist)
+
+
+def _fits(camera: Camera, points: np.ndarray, fill_x: float, fill_y: float) -> bool:
+    """All ``points`` (P, 3) in front of the near plane and inside [-fill_x, fill_x] x [-fill_y, fill_y] NDC."""
+    xy, depth = camera.project(points)
+    if np.any(depth <= camera.near_clip):
+        return False
+    u = xy[:, 0] / camera.width * 2.0 - 1.0
+    v = xy[:, 1] / camera.height * 2.0 - 1.0
+    return bool(np.all(np.abs(u) <= fill_x) and np.all(np.abs(v) <= fill_y))
+
+
+def camera_for(motion, frame: int, view, width: int, height: int, **options) -> tuple[Camera, str]:
+    """Resolve ``view`` (a name, a :class:`Camera`, or ``(eye, target, up, fov_deg)``) to ``(camera, name)``.
+
+    A :class:`Camera` is returned unchanged (its own size wins); a tuple uses ``width``/``height`` and the
+    ``near_clip`` option. The name is the view key, or "custom" for an explicit camera.
+    """
+    if isinstance(view, Camera):
+        return view, "custom"
+    if isinstance(view, (tuple, list)) and not isinstance(view, str):
+        if len(view) != 4:
+            raise ValueError(f"view as a tuple must be (eye, target, up, fov_deg), got {len(view)} items")
+        eye, target, up, fov = view
+        return Camera(eye, target, up, fov, width, height, options.get("near_clip", 0.01)), "custom"
+    return view_camera(motion, frame, view, width, height, **options), view
+
+
+def floor_extent(motion, camera_distance_m: float) -> tuple[np.ndarray, float]:
+    """Floor centre (3,) on z = 0 under the middle of the walk, and its half size in metres.
+
+    The half size covers the walk plus twice the camera distance, so the floor reaches past the camera.
+    """
+    p = motion.body[:, :3, 3]
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    center = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.0])
+    half = 0.5 * float(max(hi[0] - lo[0], hi[1] - lo[1])) + 2.0 * camera_distance_m + 2.0
+    return center, half

@@ -1,0 +1,425 @@
+"""The human model of Section 3: six subsystems, realistic elbow arms and dual-elbow legs, 16 ellipsoids.
+
+Frames (paper, Section 3.1 and Figures 3-7; the figures are not reproduced, so the placement below is ours):
+
+- {B}, the main body: origin at the midpoint of the two hip joint centres, x forward, y left, z up.
+- The main body has three joints ``q_body = (waist_yaw, waist_pitch, back_yaw)``: the waist link turns about
+  Bz0, then about an axis parallel to By0 through the {B} origin (positive pitches the trunk forward); the
+  back link turns about Bz0 on top of the waist, at the lumbar joint. Legs hang from the waist link, the arms
+  and the head from the back link.
+- {L^R}, {L^L}: leg bases at the hip joint centres, z0 up, x0 forward (Section 3.2), fixed on the waist link.
+- {A^R}, {A^L}: arm bases at the shoulder joint centres, z0 forward, x0 up (Section 3.3), on the back link.
+- {H}: the head's spherical joint at the top of the neck link; ``q_head = (yaw, pitch, roll)`` applied as
+  Rz·Ry·Rx.
+- {F}: the foot frame, rigid on the leg's DH frame 6 (the foot tip, Section 3.2): origin at the toe tip on the
+  sole, x along the sole towards the toes, z normal to the sole pointing away from the floor.
+
+The left limbs are the mirror images of the right ones through the body's x-z plane: their bases are the
+mirrored bases, their chains have the same DH table, and their joint values follow from the right ones by
+``chain.mirror_joints`` (Figures 5b and 7b: the same motion with opposite signs).
+
+Lengths come from the segment proportions of stature of Drillis & Contini (1966) as reproduced in Winter,
+*Biomechanics and Motor Control of Human Movement*, Fig. 4.1; breadths from ANSUR II (2012) 50th percentile
+ratios; joint ranges from AAOS (1965) normal ranges of motion, except where the paper fixes them
+(Sections 3.2, 3.3). See ``../shared/notes/anthropometry.md`` for the provenance of every number.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Mapping
+
+import numpy as np
+
+from ._validation import check_range, check_shape
+from .dual_elbow import dual_elbow
+from .elbow import elbow
+from .motion import SEGMENTS
+
+__all__ = ["HumanModel", "PROPORTIONS", "SIDES"]
+
+SIDES = ("right", "left")
+
+#: Segment lengths as fractions of stature H. Drillis & Contini (1966) via Winter Fig. 4.1, except where marked.
+PROPORTIONS: Mapping[str, float] = {
+    "thigh": 0.245,            # hip (0.530) to knee (0.285)
+    "shank": 0.246,            # knee (0.285) to ankle (0.039)
+    "ankle_height": 0.039,     # ankle joint centre above the floor
+    "foot_length": 0.152,      # heel to toe tip
+    "heel_to_ankle": 0.040,    # design: ankle centre ~26 % of the foot length ahead of the heel
+    "upper_arm": 0.186,        # shoulder to elbow
+    "forearm": 0.146,          # elbow to wrist
+    "hand": 0.108,             # wrist to fingertip (the arm's tool length L3)
+    "hip_width": 0.100,        # design: between the hip joint centres (hip breadth is 0.191 H)
+    "shoulder_width": 0.230,   # design: between the shoulder joint centres (biacromial breadth, ANSUR II 0.237 H)
+    "shoulder_height": 0.818,  # acromion height
+    "neck_height": 0.870,      # chin height: the head's spherical joint
+    "lumbar_height": 0.580,    # design: the back link's joint on Bz0, 0.05 H above the hips
+}
+
+# Ellipsoid semi-axes as fractions of H along the segment's local axes (x, y, z). Limbs: x along the bone,
+# from the proximal joint; trunk and head: x forward, y left, z up. Breadths from ANSUR II (chest, hip, head
+# breadth and depth) and equivalent-round girths; the vertical trunk extents are design choices.
+_TRUNK_SEMI = {
+    "head": (0.057, 0.044, 0.065),
+    "chest": (0.072, 0.082, 0.090),
+    "back": (0.055, 0.125, 0.040),
+    "waist": (0.070, 0.099, 0.055),
+}
+_LIMB_RADII = {  # (y, z) semi-axes across the bone
+    "upper_arm": (0.032, 0.032),
+    "forearm": (0.022, 0.022),
+    "hand": (0.012, 0.025),      # thickness (along the palm normal x6), breadth
+    "thigh": (0.047, 0.047),
+    "shank": (0.028, 0.028),
+    "foot": (0.028, 0.0195),     # breadth, half the ankle height
+}
+_BONE_OVERLAP = 1.10  # a limb ellipsoid's long axis is 10 % longer than its bone, so joints read as joined
+
+# Heights of the trunk ellipsoid centres above the floor in the standing pose, fractions of H (design).
+_TRUNK_CENTRE_HEIGHT = {"waist": 0.560, "chest": 0.680, "back": 0.790}
+
+
+def _deg(*values: float) -> np.ndarray:
+    return np.deg2rad(np.asarray(values, dtype=np.float64))
+
+
+def _rot_z(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(a) + (4, 4))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
+    out[..., 2, 2] = out[..., 3, 3] = 1.0
+    return out
+
+
+def _rot_y(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(a) + (4, 4))
+    out[..., 0, 0], out[..., 0, 2], out[..., 2, 0], out[..., 2, 2] = c, s, -s, c
+    out[..., 1, 1] = out[..., 3, 3] = 1.0
+    return out
+
+
+def _rot_x(a: np.ndarray) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(a) + (4, 4))
+    out[..., 1, 1], out[..., 1, 2], out[..., 2, 1], out[..., 2, 2] = c, -s, s, c
+    out[..., 0, 0] = out[..., 3, 3] = 1.0
+    return out
+
+
+def _translation(x: float, y: float, z: float) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, 3] = (x, y, z)
+    return out
+
+
+def _mirror_frame(T: np.ndarray) -> np.ndarray:
+    """The mirror image of a frame through the x-z plane (S·T·S, S = diag(1, -1, 1, 1))."""
+    S = np.diag([1.0, -1.0, 1.0, 1.0])
+    return S @ T @ S
+
+
+@dataclass(frozen=True, init=False)
+class HumanModel:
+    """An anthropometric human model scaled from stature (Sections 3, 5).
+
+    Parameters
+    ----------
+    height : float, optional (default: 1.75)
+        Stature H in metres, in [1.2, 2.2].
+    **overrides : float
+        Any length of ``PROPORTIONS`` in metres (e.g. ``thigh=0.45``), replacing ``fraction * height``.
+
+    Raises
+    ------
+    ValueError
+        If ``height`` is out of range, an override name is unknown, or a length is not positive and finite.
+
+    Attributes
+    ----------
+    height, thigh, shank, ankle_height, foot_length, heel_to_ankle, upper_arm, forearm, hand, hip_width,
+    shoulder_width, shoulder_height, neck_height, lumbar_height : float
+        Metres. ``foot`` (the leg's L3, ankle centre to toe tip) and ``hip_height`` are derived.
+    right_leg, left_leg : DualElbowChain
+        Realistic dual-elbow legs (L1 = thigh, L2 = shank, L3 = foot) with joint limits.
+    right_arm, left_arm : ElbowChain
+        Realistic elbow arms (L1 = upper arm, L2 = forearm, L3 = hand) with joint limits.
+    """
+
+    height: float
+    thigh: float
+    shank: float
+    ankle_height: float
+    foot_length: float
+    heel_to_ankle: float
+    upper_arm: float
+    forearm: float
+    hand: float
+    hip_width: float
+    shoulder_width: float
+    shoulder_height: float
+    neck_height: float
+    lumbar_height: float
+
+    def __init__(self, height: float = 1.75, **overrides: float):
+        height = check_range(height, 1.2, 2.2, "height", unit="m")
+        unknown = sorted(set(overrides) - set(PROPORTIONS))
+        if unknown:
+            raise ValueError(f"unknown HumanModel length(s) {unknown}; allowed: {sorted(PROPORTIONS)}")
+        object.__setattr__(self, "height", height)
+        for name, fraction in PROPORTIONS.items():
+            value = overrides.get(name, fraction * height)
+            value = check_range(value, 0.0, 2.5, name, unit="m", lo_open=True)
+            object.__setattr__(self, name, value)
+        if self.heel_to_ankle >= self.foot_length:
+            raise ValueError(f"heel_to_ankle must be less than foot_length ({self.foot_length:g} m), "
+                             f"got {self.heel_to_ankle:g}")
+        if not self.hip_height < self.lumbar_height < self.shoulder_height < self.neck_height < self.height:
+            raise ValueError("heights must increase: hip_height < lumbar_height < shoulder_height < "
+                             f"neck_height < height, got {self.hip_height:g}, {self.lumbar_height:g}, "
+                             f"{self.shoulder_height:g}, {self.neck_height:g}, {self.height:g} m")
+        self._build()
+
+    # ------------------------------------------------------------------ derived geometry
+    @property
+    def foot(self) -> float:
+        """The leg's tool length L3: ankle joint centre to the toe tip, metres."""
+        return float(np.hypot(self.foot_length - self.heel_to_ankle, self.ankle_height))
+
+    @property
+    def foot_slope(self) -> float:
+        """Angle below the horizontal of the ankle-to-toe-tip line with the foot flat, radians."""
+        return float(np.arctan2(self.ankle_height, self.foot_length - self.heel_to_ankle))
+
+    @property
+    def hip_height(self) -> float:
+        """Hip joint centre above the floor when standing, metres (ankle height + shank + thigh)."""
+        return self.ankle_height + self.shank + self.thigh
+
+    @property
+    def leg_reach(self) -> float:
+        """Hip-to-ankle distance with the knee straight, metres (L1 + L2 of the leg)."""
+        return self.thigh + self.shank
+
+    def _build(self) -> None:
+        beta = self.foot_slope
+        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731 (frozen dataclass)
+
+        # Right leg limits, degrees (Section 3.2 where given, else AAOS 1965 via anthropometry.md §4).
+        # theta1 = -90 deg + hip rotation (45/45); theta2 in [-130, -70] (paper, sin theta2 < 0);
+        # theta3 = 180 deg + hip flexion (flexion 120, extension 30); theta4 in [-140, 0] (paper, flexion
+        # negative); theta5 = -beta + ankle dorsiflexion (dorsi 20, plantar 50); theta6 = foot inversion (+35)
+        # / eversion (-15) about the ankle-toe line, inside the paper's cos theta6 > 0.
+        b = np.rad2deg(beta)
+        leg_limits = _deg(-135, -45, -130, -70, 150, 300, -140, 0, -b - 50, -b + 20, -15, 35).reshape(6, 2)
+        right_leg = dual_elbow(self.thigh, self.shank, self.foot, limits=leg_limits)
+        set_("right_leg", right_leg)
+        set_("left_leg", right_leg.mirrored())
+
+        # Right arm limits, degrees. theta1 = shoulder adduction (+) / abduction (-) about the forward axis:
+        # abduction limited to 90 (glenohumeral), adduction 45 (AAOS); theta2 = 180 deg + shoulder flexion
+        # (flexion 180, extension 60, AAOS); theta3 in [0, 150] (paper); theta4 = 180 deg + wrist
+        # flexion/extension (80/70, AAOS); theta5 in [20, 150] (paper, sin theta5 > 0);
+        # theta6 = forearm pronation/supination (80/80, AAOS).
+        arm_limits = _deg(-90, 45, 120, 360, 0, 150, 110, 260, 20, 150, -80, 80).reshape(6, 2)
+        right_arm = elbow(self.upper_arm, self.forearm, self.hand, limits=arm_limits)
+        set_("right_arm", right_arm)
+        set_("left_arm", right_arm.mirrored())
+
+        # Main body (waist yaw, waist pitch, back yaw) and head (yaw, pitch, roll), AAOS trunk/neck ranges.
+        set_("body_limits", _deg(-45, 45, -25, 80, -45, 45).reshape(3, 2))
+        set_("head_limits", _deg(-60, 60, -45, 45, -45, 45).reshape(3, 2))
+
+        # Fixed transforms on the links.
+        lumbar = self.lumbar_height - self.hip_height
+        set_("_T_lumbar", _translation(0.0, 0.0, lumbar))
+        set_("_T_neck", _translation(0.0, 0.0, self.neck_height - self.lumbar_height))
+        R_A = np.eye(4)
+        R_A[:3, :3] = [[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]  # x0 up, y0 right, z0 forward
+        T_hip_R = _translation(0.0, -self.hip_width / 2, 0.0)
+        T_sh_R = _translation(0.0, -self.shoulder_width / 2, self.shoulder_height - self.lumbar_height) @ R_A
+        set_("_T_hip", {"right": T_hip_R, "left": _mirror_frame(T_hip_R)})
+        set_("_T_shoulder", {"right": T_sh_R, "left": _mirror_frame(T_sh_R)})
+
+        # {F} in the leg's DH frame 6: in the standing pose {F} is level and faces forward (axes of {L}).
+        T6 = right_leg.fk(self._standing_leg())
+        foot_tool = np.eye(4)
+        foot_tool[:3, :3] = T6[:3, :3].T
+        foot_tool.setflags(write=False)
+        set_("foot_tool", foot_tool)
+        # {H_hand}: the hand frame, x along the fingers (DH z6), y the palm normal (x6), z = y6.
+        hand_axes = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+        set_("_hand_axes", hand_axes)
+
+        H = self.height
+        fy, fz = (r * H for r in _LIMB_RADII["foot"])
+        set_("foot_ellipsoid", (np.array([-self.foot_length / 2, 0.0, fz]),
+                                np.array([self.foot_length / 2, fy, fz])))
+
+        semi = np.zeros((len(SEGMENTS), 3))
+        anchors = np.zeros((len(SEGMENTS), 3))
+        bones = {"upper_arm": self.upper_arm, "forearm": self.forearm, "hand": self.hand,
+                 "thigh": self.thigh, "shank": self.shank}
+        trunk_z = {k: v * H - {"waist": self.hip_height, "chest": self.lumbar_height,
+                               "back": self.lumbar_height}[k] for k, v in _TRUNK_CENTRE_HEIGHT.items()}
+        head_z = _TRUNK_SEMI["head"][2] * H
+        set_("_trunk_centre_z", trunk_z)
+        set_("_head_centre_z", head_z)
+        for k, name in enumerate(SEGMENTS):
+            part = name.split("_", 1)[1] if name.startswith(SIDES) else name
+            if part in _TRUNK_SEMI:
+                semi[k] = np.asarray(_TRUNK_SEMI[part]) * H
+            elif part == "foot":
+                semi[k] = self.foot_ellipsoid[1]
+            else:
+                ry, rz = _LIMB_RADII[part]
+                semi[k] = (_BONE_OVERLAP * bones[part] / 2, ry * H, rz * H)
+            if part == "head":
+                anchors[k] = (0.0, 0.0, -head_z)
+            elif part in ("waist", "chest"):
+                anchors[k] = (0.0, 0.0, -trunk_z[part])
+            elif part == "back":
+                anchors[k] = (0.0, 0.0, 0.0)
+            elif part == "foot":
+                ankle_in_F = np.array([-(self.foot_length - self.heel_to_ankle), 0.0, self.ankle_height])
+                anchors[k] = ankle_in_F - self.foot_ellipsoid[0]
+            else:
+                anchors[k] = (-bones[part] / 2, 0.0, 0.0)
+        semi.setflags(write=False)
+        anchors.setflags(write=False)
+        set_("semi_axes", semi)
+        set_("anchors", anchors)
+
+    # ------------------------------------------------------------------ frames
+    def _check_side(self, side: str) -> str:
+        if side not in SIDES:
+            raise ValueError(f"side must be one of {SIDES}, got {side!r}")
+        return side
+
+    def waist_frame(self, q_body) -> np.ndarray:
+        """(..., 4, 4) pose of the waist link in {B} for body joints ``q_body`` (..., 3), radians."""
+        q = check_shape(q_body, (3,), "q_body")
+        return _rot_z(q[..., 0]) @ _rot_y(q[..., 1])
+
+    def back_frame(self, q_body) -> np.ndarray:
+        """(..., 4, 4) pose of the back link (lumbar joint) in {B} for ``q_body`` (..., 3), radians."""
+        q = check_shape(q_body, (3,), "q_body")
+        return self.waist_frame(q) @ self._T_lumbar @ _rot_z(q[..., 2])
+
+    def leg_base(self, side: str, q_body) -> np.ndarray:
+        """(..., 4, 4) T_L2B: pose of the leg base {L^side} (hip joint centre) in {B}."""
+        return self.waist_frame(q_body) @ self._T_hip[self._check_side(side)]
+
+    def arm_base(self, side: str, q_body) -> np.ndarray:
+        """(..., 4, 4) T_A2B: pose of the arm base {A^side} (shoulder joint centre) in {B}."""
+        return self.back_frame(q_body) @ self._T_shoulder[self._check_side(side)]
+
+    def head_base(self, q_body) -> np.ndarray:
+        """(..., 4, 4) pose of the head's spherical joint (top of the neck link, head at rest) in {B}."""
+        return self.back_frame(q_body) @ self._T_neck
+
+    def head_frame(self, q_body, q_head) -> np.ndarray:
+        """(..., 4, 4) pose of {H} in {B}: the head base turned by ``q_head`` = (yaw, pitch, roll), radians."""
+        h = check_shape(q_head, (3,), "q_head")
+        return self.head_base(q_body) @ _rot_z(h[..., 0]) @ _rot_y(h[..., 1]) @ _rot_x(h[..., 2])
+
+    # ------------------------------------------------------------------ poses
+    def _standing_leg(self) -> np.ndarray:
+        # Hip axes: z1 forward, z2 (and the knee, ankle axes) pointing right; thigh and shank straight down;
+        # the ankle-to-toe line sloping down by foot_slope.
+        return np.array([-np.pi / 2, -np.pi / 2, np.pi, 0.0, -self.foot_slope, 0.0])
+
+    def standing_joints(self) -> dict[str, np.ndarray]:
+        """The zero position (standing, not walking): joint vectors keyed like ``Motion.joints``, radians."""
+        leg = self._standing_leg()
+        arm = np.array([0.0, np.pi, 0.0, np.pi, np.pi / 2, 0.0])
+        return {
+            "right_leg": leg, "left_leg": self.right_leg.mirror_joints(leg),
+            "right_arm": arm, "left_arm": self.right_arm.mirror_joints(arm),
+            "body": np.zeros(3), "head": np.zeros(3),
+        }
+
+    def standing_body(self) -> np.ndarray:
+        """(4, 4) pose of {B} in {W} when standing at the origin facing +x."""
+        return _translation(0.0, 0.0, self.hip_height)
+
+    def segment_poses(self, joints: Mapping[str, np.ndarray], body) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics of the whole figure: ellipsoid centres and axes in {W}.
+
+        Parameters
+        ----------
+        joints : mapping
+            ``"right_leg", "left_leg", "right_arm", "left_arm"`` -> (..., 6); ``"body"``, ``"head"`` -> (..., 3);
+            radians.
+        body : array-like, shape (..., 4, 4)
+            Pose of {B} in {W}.
+
+        Returns
+        -------
+        centers : (..., 16, 3) metres in {W}, in ``SEGMENTS`` order.
+        rotations : (..., 16, 3, 3); column k is the ellipsoid's k-th local axis in {W}.
+        """
+        T_B2W = check_shape(body, (4, 4), "body")
+        missing = [k for k in ("right_leg", "left_leg", "right_arm", "left_arm", "body", "head") if k not in joints]
+        if missing:
+            raise ValueError(f"joints is missing {missing}")
+        q_body = check_shape(joints["body"], (3,), "joints['body']")
+        batch = np.broadcast_shapes(T_B2W.shape[:-2], q_body.shape[:-1])
+        poses: dict[str, np.ndarray] = {}
+
+        T_waist = T_B2W @ self.waist_frame(q_body)
+        T_back = T_waist @ self._T_lumbar @ _rot_z(q_body[..., 2])
+        T_head = T_back @ self._T_neck
+        h = check_shape(joints["head"], (3,), "joints['head']")
+        T_head = T_head @ _rot_z(h[..., 0]) @ _rot_y(h[..., 1]) @ _rot_x(h[..., 2])
+        poses["waist"] = T_waist @ _translation(0.0, 0.0, self._trunk_centre_z["waist"])
+        poses["chest"] = T_back @ _translation(0.0, 0.0, self._trunk_centre_z["chest"])
+        poses["back"] = T_back @ _translation(0.0, 0.0, self._trunk_centre_z["back"])
+        poses["head"] = T_head @ _translation(0.0, 0.0, self._head_centre_z)
+
+        for side in SIDES:
+            q_leg = check_shape(joints[f"{side}_leg"], (6,), f"joints['{side}_leg']")
+            chain = self.right_leg if side == "right" else self.left_leg
+            F = (T_waist @ self._T_hip[side])[..., None, :, :] @ chain.fk_all(q_leg)
+            poses[f"{side}_thigh"] = _bone(F[..., 0, :, :], F[..., 3, :, :])
+            poses[f"{side}_shank"] = _bone(F[..., 3, :, :], F[..., 4, :, :])
+            T_foot = F[..., 6, :, :] @ self.foot_tool
+            poses[f"{side}_foot"] = T_foot @ _translation(*self.foot_ellipsoid[0])
+
+            q_arm = check_shape(joints[f"{side}_arm"], (6,), f"joints['{side}_arm']")
+            chain = self.right_arm if side == "right" else self.left_arm
+            F = (T_back @ self._T_shoulder[side])[..., None, :, :] @ chain.fk_all(q_arm)
+            poses[f"{side}_upper_arm"] = _bone(F[..., 1, :, :], F[..., 2, :, :])
+            poses[f"{side}_forearm"] = _bone(F[..., 2, :, :], F[..., 3, :, :])
+            hand = F[..., 6, :, :].copy()
+            hand[..., :3, :3] = hand[..., :3, :3] @ self._hand_axes
+            hand[..., :3, 3] -= hand[..., :3, 0] * (self.hand / 2)
+            poses[f"{side}_hand"] = hand
+
+        centers = np.empty(batch + (len(SEGMENTS), 3))
+        rotations = np.empty(batch + (len(SEGMENTS), 3, 3))
+        for k, name in enumerate(SEGMENTS):
+            centers[..., k, :] = poses[name][..., :3, 3]
+            rotations[..., k, :, :] = poses[name][..., :3, :3]
+        return centers, rotations
+
+    def __str__(self) -> str:
+        rows = [f"HumanModel(height={self.height:.3f} m)"]
+        for f in fields(self):
+            if f.name != "height":
+                rows.append(f"  {f.name:<16} {getattr(self, f.name):.4f} m")
+        rows.append(f"  {'foot (L3)':<16} {self.foot:.4f} m")
+        rows.append(f"  {'hip_height':<16} {self.hip_height:.4f} m")
+        return "\n".join(rows)
+
+
+def _bone(T_prox: np.ndarray, T_dist: np.ndarray) -> np.ndarray:
+    """Pose of a limb ellipsoid: axes of the distal link frame, centre midway between the two joints.
+
+    In the paper's DH convention link i's length d_i lies along x_i, from the origin of frame i-1 to the origin
+    of frame i, so the distal frame's x axis is the bone's long axis.
+    """
+    out = T_dist.copy()
+    out[..., :3, 3] = 0.5 * (T_prox[..., :3, 3] + T_dist[..., :3, 3])
+    return out

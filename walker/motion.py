@@ -6,8 +6,12 @@ times in seconds.
 
 from __future__ import annotations
 
+import json
+import os
+import uuid
 from dataclasses import dataclass, field
-from typing import Mapping
+from pathlib import Path
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -87,3 +91,171 @@ class Motion:
     def frame_semi_axes(self, frame: int) -> np.ndarray:
         """(16, 3) semi-axes at ``frame``, metres."""
         return self.semi_axes if self.semi_axes.ndim == 2 else self.semi_axes[frame]
+
+    def save(self, path, *, overwrite: bool = False) -> Path:
+        """Write the motion to ``path`` as an uncompressed ``.npz`` archive (no pickles).
+
+        Arrays are stored as they are (dtypes kept); ``meta`` as JSON text, so its values must be
+        JSON-serialisable (NumPy scalars and arrays are converted to Python numbers and lists). The file is
+        written to a temporary file in the same folder, then moved into place, so it is never half-written.
+
+        Raises
+        ------
+        FileExistsError
+            ``path`` exists and ``overwrite`` is False.
+        ValueError
+            A ``meta`` value cannot be stored as JSON.
+        """
+        arrays: dict[str, np.ndarray] = {
+            "format": np.array(_FORMAT),
+            "times": np.asarray(self.times),
+            "segments": np.array(list(self.segments), dtype=str),
+            "centers": np.asarray(self.centers),
+            "semi_axes": np.asarray(self.semi_axes),
+            "rotations": np.asarray(self.rotations),
+            "body": np.asarray(self.body),
+        }
+        if self.anchors is not None:
+            arrays["anchors"] = np.asarray(self.anchors)
+        layout = {}
+        for group in _MAPPINGS:
+            mapping = getattr(self, group)
+            layout[group] = [str(k) for k in mapping]
+            for key, value in mapping.items():
+                arrays[f"{group}.{key}"] = np.asarray(value)
+        arrays["layout_json"] = np.array(json.dumps(layout))
+        arrays["meta_json"] = np.array(_meta_to_json(self.meta))
+        for name, arr in arrays.items():
+            if arr.dtype == object:
+                raise ValueError(f"Motion.{name.split('.')[0]} must hold numeric or string arrays, "
+                                 f"got an object array for {name!r}")
+        return write_atomic(path, lambda f: np.savez(f, **arrays), overwrite=overwrite)
+
+    @classmethod
+    def load(cls, path) -> "Motion":
+        """Read a motion written by :meth:`save`.
+
+        Raises
+        ------
+        ValueError
+            The file is not a walker motion archive, or a key is missing (the message names it), or the
+            arrays do not have the shapes of the Motion contract.
+        """
+        try:
+            npz = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            if isinstance(exc, FileNotFoundError):
+                raise
+            raise ValueError(f"path {str(path)!r} is not a readable .npz motion file: {exc}") from exc
+        with npz:
+            try:
+                data = {k: npz[k] for k in npz.files}
+            except (OSError, ValueError) as exc:
+                raise ValueError(f"motion file {str(path)!r} holds unreadable arrays: {exc}") from exc
+
+        def need(key: str) -> np.ndarray:
+            if key not in data:
+                raise ValueError(f"motion file {str(path)!r} is missing key {key!r}")
+            return data[key]
+
+        fmt = str(need("format"))
+        if fmt != _FORMAT:
+            raise ValueError(f"motion file {str(path)!r} has format {fmt!r}, expected {_FORMAT!r}")
+        try:
+            layout = json.loads(str(need("layout_json")))
+            meta = json.loads(str(need("meta_json")))
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"motion file {str(path)!r} has corrupt JSON: {exc}") from exc
+        mappings = {}
+        for group in _MAPPINGS:
+            if group not in layout:
+                raise ValueError(f"motion file {str(path)!r} is missing key {group!r} in layout_json")
+            mappings[group] = {k: need(f"{group}.{k}") for k in layout[group]}
+        return cls(
+            times=need("times"),
+            segments=tuple(str(s) for s in need("segments")),
+            centers=need("centers"),
+            semi_axes=need("semi_axes"),
+            rotations=need("rotations"),
+            joints=mappings["joints"],
+            body=need("body"),
+            phase=mappings["phase"],
+            contact=mappings["contact"],
+            anchors=data.get("anchors"),
+            meta=meta,
+        )
+
+    def to_bvh(self, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",
+               euler_order: str = "ZXY", parents=None, frame_time_s: float | None = None) -> Path:
+        """Write the motion as a BVH file (Biovision hierarchy) that Blender imports.
+
+        See :func:`walker.bvh.write_bvh` for the skeleton, channels, units and axis conventions.
+        """
+        from .bvh import write_bvh
+
+        return write_bvh(self, path, overwrite=overwrite, unit=unit, up=up, euler_order=euler_order,
+                         parents=parents, frame_time_s=frame_time_s)
+
+
+#: Format tag stored in every saved motion; bump on incompatible layout changes.
+_FORMAT = "walker.Motion/1"
+_MAPPINGS = ("joints", "phase", "contact")
+
+
+def _meta_to_json(meta: Mapping[str, object]) -> str:
+    def default(obj):
+        if isinstance(obj, np.generic):
+            return obj.item()
+        if isinstance(obj, np.ndarray):
+            return obj.tolist()
+        raise TypeError(type(obj).__name__)
+
+    try:
+        return json.dumps(dict(meta), default=default)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"meta values must be JSON-serialisable (numbers, strings, lists, dicts), "
+                         f"got {exc}") from exc
+
+
+def write_atomic(path, write: Callable, *, overwrite: bool = False, mode: str = "wb") -> Path:
+    """Call ``write(file)`` on a temporary file next to ``path``, then move it to ``path``.
+
+    The file appears complete or not at all. With ``overwrite=False`` an existing ``path`` is never
+    replaced (the final move is a hard link, which fails if the name exists).
+
+    Raises
+    ------
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
+    FileNotFoundError
+        The folder of ``path`` does not exist.
+    """
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"folder {str(folder)!r} of path {str(path)!r} does not exist")
+    tmp = folder / f".{path.name}.{uuid.uuid4().hex}.tmp"
+    # os.open (not mkstemp) so the file gets the usual umask-based permissions, not 0600.
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(fd, mode) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        if overwrite:
+            os.replace(tmp, path)
+        else:
+            try:
+                os.link(tmp, path)
+            except FileExistsError:
+                raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
+            except OSError:
+                if path.exists():
+                    raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
+                os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path

@@ -5,6 +5,10 @@ inverse kinematics); a task-level gait planner moves them. Pure NumPy: rendering
 """
 
 from .motion import JOINT_GROUPS, PARENTS, SEGMENTS, Motion
+from .dh import ChainTrack, DHChain
+from .dual_elbow import DualElbowChain, dual_elbow
+from .elbow import ElbowChain, elbow
 
 __all__ = ["Motion", "SEGMENTS", "PARENTS", "JOINT_GROUPS"]
+__all__ += ["elbow", "dual_elbow", "ElbowChain", "DualElbowChain", "DHChain", "ChainTrack"]
 __version__ = "0.1.0"

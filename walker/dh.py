@@ -1,0 +1,491 @@
+"""Denavit-Hartenberg kinematics in the paper's convention, and the shared 6R chain machinery.
+
+The paper (Section 2, Tables 1 and 2) writes the link transform as
+
+    A_i = Rz(theta_i + theta_offset_i) . Tz(r_i) . Tx(d_i) . Rx(alpha_i)
+
+with **r the joint offset** and **d the link length**. In the usual textbook letters (Craig, Spong,
+Robotics Toolbox ``RevoluteDH(d=, a=, alpha=)``) the paper's ``r`` is ``d`` and the paper's ``d`` is ``a``.
+To avoid the clash, code here names them ``offset_m`` (paper r, textbook d) and ``length_m`` (paper d,
+textbook a); a DH table is a (6, 4) array with columns (theta offset rad, r m, d m, alpha rad).
+
+Joint i rotates about z_{i-1}; frame 0 is the limb base, frame 6 the end-effector (tool).
+Angles are radians, lengths metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from ._validation import as_float_array, check_shape, check_transform
+
+__all__ = [
+    "TWO_PI", "LIMIT_TOL_RAD", "wrap_angle", "link_transforms", "fk_dh", "fk_all_dh", "jacobian_dh",
+    "check_limits", "DHChain", "ChainTrack",
+]
+
+TWO_PI = 2.0 * np.pi
+#: Tolerance (radians) used when testing joint values against limit windows.
+LIMIT_TOL_RAD = 1e-12
+
+_FULL = np.array([[-np.pi, np.pi]] * 6)
+
+
+def wrap_angle(x):
+    """Angles (radians, any shape) wrapped to (-pi, pi]."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.pi - np.mod(np.pi - x, TWO_PI)
+
+
+def _angle_diff_sq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sum over the last axis of squared wrapped differences a - b (radians^2); cheap form of wrap_angle."""
+    d = a - b
+    d -= TWO_PI * np.rint(d * (1.0 / TWO_PI))
+    return np.einsum("...i,...i->...", d, d)
+
+
+def link_transforms(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The six link transforms A_i (..., 6, 4, 4) for joint values q (..., 6), in the paper's DH convention.
+
+    ``dh`` is (6, 4): columns (theta offset rad, r = joint offset m, d = link length m, alpha rad).
+    """
+    theta = q + dh[:, 0]
+    ct, st = np.cos(theta), np.sin(theta)
+    r, d = dh[:, 1], dh[:, 2]
+    ca, sa = np.cos(dh[:, 3]), np.sin(dh[:, 3])
+    A = np.zeros(q.shape + (4, 4), dtype=np.float64)
+    # Rz(t) Tz(r) Tx(d) Rx(a) = [[ct, -st ca,  st sa, d ct],
+    #                            [st,  ct ca, -ct sa, d st],
+    #                            [0,   sa,     ca,    r   ],
+    #                            [0,   0,      0,     1   ]]
+    A[..., 0, 0] = ct
+    A[..., 0, 1] = -st * ca
+    A[..., 0, 2] = st * sa
+    A[..., 0, 3] = d * ct
+    A[..., 1, 0] = st
+    A[..., 1, 1] = ct * ca
+    A[..., 1, 2] = -ct * sa
+    A[..., 1, 3] = d * st
+    A[..., 2, 1] = sa
+    A[..., 2, 2] = ca
+    A[..., 2, 3] = r
+    A[..., 3, 3] = 1.0
+    return A
+
+
+def fk_all_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Frames 0..6 in the base, (..., 7, 4, 4); frame 0 is the identity."""
+    A = link_transforms(dh, q)
+    out = np.empty(q.shape[:-1] + (7, 4, 4), dtype=np.float64)
+    out[..., 0, :, :] = np.eye(4)
+    out[..., 1, :, :] = A[..., 0, :, :]
+    for i in range(1, 6):  # six links, not a loop over poses
+        out[..., i + 1, :, :] = out[..., i, :, :] @ A[..., i, :, :]
+    return out
+
+
+def fk_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """End-effector pose (..., 4, 4) in the base frame."""
+    A = link_transforms(dh, q)
+    T = A[..., 0, :, :]
+    for i in range(1, 6):
+        T = T @ A[..., i, :, :]
+    return T
+
+
+def jacobian_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Geometric Jacobian (..., 6, 6) in the base frame: rows (v of the frame-6 origin; omega)."""
+    F = fk_all_dh(dh, q)
+    z = F[..., :6, :3, 2]
+    o = F[..., :6, :3, 3]
+    p = F[..., 6, None, :3, 3]
+    J = np.empty(q.shape[:-1] + (6, 6), dtype=np.float64)
+    J[..., :3, :] = np.swapaxes(np.cross(z, p - o), -1, -2)
+    J[..., 3:, :] = np.swapaxes(z, -1, -2)
+    return J
+
+
+def check_limits(limits, name: str = "limits") -> np.ndarray:
+    """Validate joint-limit windows: (6, 2) radians, finite, lower <= upper, width <= 2 pi.
+
+    ``None`` means no limits: [-pi, pi] for every joint. Returns a read-only float64 copy.
+    """
+    if limits is None:
+        arr = _FULL.copy()
+    else:
+        arr = as_float_array(limits, name)
+        if arr.shape != (6, 2):
+            raise ValueError(f"{name} must have shape (6, 2) (lower, upper per joint, radians), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite (no NaN or inf)")
+        bad = np.nonzero(arr[:, 0] > arr[:, 1])[0]
+        if bad.size:
+            raise ValueError(f"{name} must have lower <= upper for every joint; joint {bad[0] + 1} has "
+                             f"[{arr[bad[0], 0]:g}, {arr[bad[0], 1]:g}] rad")
+        wide = np.nonzero(arr[:, 1] - arr[:, 0] > TWO_PI + LIMIT_TOL_RAD)[0]
+        if wide.size:
+            raise ValueError(f"{name} windows must be at most 2 pi rad wide; joint {wide[0] + 1} spans "
+                             f"{arr[wide[0], 1] - arr[wide[0], 0]:g} rad")
+        arr = arr.copy()
+    arr.setflags(write=False)
+    return arr
+
+
+def _check_length(x, name: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a positive finite length in metres, got {x!r}") from exc
+    if not (np.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name} must be a positive finite length in metres (> 0 m), got {x!r}")
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class ChainTrack:
+    """Result of ``chain.track``: a resolved-motion-rate (CLIK) run along a pose trajectory.
+
+    Attributes
+    ----------
+    q : (N, 6) joint values, radians, one row per pose of the path (row 0 is ``q0``).
+    qdot : (N, 6) commanded joint rates, rad/s (row k moves from q[k] to q[k+1]; the last row is zero).
+    damping : (N, 2) damping factors (position block, orientation block) used at each step (0 = plain inverse).
+    sigma_min : (N, 2) smallest singular value of the two 3x3 blocks at each step.
+    position_error_m : (N,) distance between the tracked and the desired tool-frame origin, metres.
+    orientation_error_rad : (N,) rotation angle between the tracked and the desired tool frame, radians.
+    dt : time step, seconds.
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    damping: np.ndarray
+    sigma_min: np.ndarray
+    position_error_m: np.ndarray
+    orientation_error_rad: np.ndarray
+    dt: float
+
+
+@dataclass(frozen=True, eq=False)
+class DHChain:
+    """A 6R chain with lengths L1, L2, L3 (metres) and joint-limit windows (radians); base class.
+
+    Subclasses give the DH table (``_dh_rows``), the closed-form ``ik``, the mirror offsets and the
+    singularity measures. Joint limits are windows [lower, upper] (lower <= upper, width <= 2 pi); angles
+    are equivalent mod 2 pi and a window may extend past +-pi.
+    """
+
+    L1: float
+    L2: float
+    L3: float
+    limits: np.ndarray | None = field(default=None)
+
+    #: Offsets c of the left/right mirror q' = c - q (radians); set by subclasses.
+    mirror_offsets: ClassVar[np.ndarray] = np.zeros(6)
+    singularity_names: ClassVar[tuple[str, str, str]] = ("", "", "")
+    table_name: ClassVar[str] = ""
+
+    def __post_init__(self):
+        for name in ("L1", "L2", "L3"):
+            object.__setattr__(self, name, _check_length(getattr(self, name), name))
+        object.__setattr__(self, "limits", check_limits(self.limits, "limits"))
+
+    # ---- data -------------------------------------------------------------------------------------
+    @property
+    def dh(self) -> np.ndarray:
+        """(6, 4) DH table, columns (theta offset rad, r = joint offset m, d = link length m, alpha rad)."""
+        return self._dh_rows()
+
+    def _dh_rows(self) -> np.ndarray:
+        raise NotImplementedError
+
+    @property
+    def ideal(self) -> bool:
+        """True for the ideal geometry of Section 2: L1 == L2 and no joint limits."""
+        return self.L1 == self.L2 and bool(np.all(self.limits == _FULL))
+
+    # ---- kinematics -------------------------------------------------------------------------------
+    def fk(self, q) -> np.ndarray:
+        """Pose of the end-effector frame 6 in the limb base frame 0.
+
+        Parameters
+        ----------
+        q : array-like, shape (..., 6), joint values in radians.
+
+        Returns
+        -------
+        T : (..., 4, 4) homogeneous transform (metres).
+
+        Raises
+        ------
+        ValueError naming ``q`` for a wrong shape or non-finite values.
+        """
+        return fk_dh(self.dh, check_shape(q, (6,), "q"))
+
+    def fk_all(self, q) -> np.ndarray:
+        """Frames 0..6 in the base frame, (..., 7, 4, 4), for q (..., 6) radians; frame 0 is the identity."""
+        return fk_all_dh(self.dh, check_shape(q, (6,), "q"))
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian (..., 6, 6) in the base frame for q (..., 6) radians.
+
+        Rows 0..2: linear velocity of the frame-6 origin (m/s per rad/s); rows 3..5: angular velocity.
+        Column i is [z_{i-1} x (p6 - o_{i-1}); z_{i-1}] with z, o from ``fk_all``.
+        """
+        return jacobian_dh(self.dh, check_shape(q, (6,), "q"))
+
+    def ik(self, T) -> np.ndarray:
+        raise NotImplementedError
+
+    def singularity_measures(self, q) -> np.ndarray:
+        raise NotImplementedError
+
+    # ---- joint limits -----------------------------------------------------------------------------
+    def within_limits(self, q) -> np.ndarray:
+        """(...,) bool: every joint of q (..., 6) lies in its window (mod 2 pi, tolerance 1e-12 rad).
+
+        NaN joint values are never within limits.
+        """
+        q = check_shape(q, (6,), "q", finite=False)
+        lo, hi = self.limits[:, 0], self.limits[:, 1]
+        rel = np.mod(q - lo + LIMIT_TOL_RAD, TWO_PI) - LIMIT_TOL_RAD
+        return np.all(rel <= (hi - lo) + LIMIT_TOL_RAD, axis=-1)
+
+    def _in_window(self, q: np.ndarray) -> np.ndarray:
+        """The representative of each angle in q (..., 6) inside its limit window (start of window if out)."""
+        lo = self.limits[:, 0]
+        return lo + np.mod(q - lo + LIMIT_TOL_RAD, TWO_PI) - LIMIT_TOL_RAD
+
+    # ---- mirror -----------------------------------------------------------------------------------
+    def mirror_joints(self, q) -> np.ndarray:
+        """Joint values of the mirror-image limb, (..., 6) radians wrapped to (-pi, pi].
+
+        With S = diag(1, -1, 1) (reflection through the base x-z plane), fk(q') = S fk(q) S.
+        """
+        q = check_shape(q, (6,), "q", finite=False)
+        return wrap_angle(self.mirror_offsets - q)
+
+    def mirrored(self):
+        """The mirror-image limb: same DH table, limit windows mapped through q' = c - q."""
+        lo = self.mirror_offsets - self.limits[:, 1]
+        hi = self.mirror_offsets - self.limits[:, 0]
+        full = (self.limits[:, 1] - self.limits[:, 0]) >= TWO_PI - LIMIT_TOL_RAD
+        shift = wrap_angle(lo) - lo
+        lim = np.stack([lo + shift, hi + shift], axis=-1)
+        lim[full] = _FULL[full]
+        return type(self)(self.L1, self.L2, self.L3, limits=lim)
+
+    # ---- trajectory IK ----------------------------------------------------------------------------
+    def ik_nearest(self, T, q_prev):
+        """Along a trajectory, the admissible IK branch nearest the previous joint vector (Section 2.1).
+
+        Parameters
+        ----------
+        T : array-like, shape (..., N, 4, 4), N >= 1 poses of the tool in the base frame (the N axis is
+            required, even for one pose).
+        q_prev : array-like, shape (..., 6), radians: the joint vector before the first pose.
+
+        Returns
+        -------
+        q : (..., N, 6) radians. At each pose, among the branches of ``ik`` that are real and
+            ``within_limits``, the one with the smallest sum of squared wrapped angle differences to the
+            previously chosen q. Each angle is given as its representative inside its limit window; for a
+            full-circle window, the representative nearest the previous value (so trajectories are
+            continuous). A pose with no admissible branch gives a NaN row, and the next pose is compared with
+            the last chosen valid q.
+        ok : (..., N) bool, False where no admissible branch exists.
+
+        Raises
+        ------
+        ValueError naming ``T`` or ``q_prev``.
+        """
+        T = check_transform(T, "T")
+        if T.ndim < 3 or T.shape[-3] < 1:
+            raise ValueError(f"T must have shape (..., N, 4, 4) with N >= 1, got {T.shape}")
+        q_prev = check_shape(q_prev, (6,), "q_prev")
+        batch = np.broadcast_shapes(T.shape[:-3], q_prev.shape[:-1])
+        N = T.shape[-3]
+        T = np.broadcast_to(T, batch + (N, 4, 4)).reshape(-1, N, 4, 4)
+        qp = np.broadcast_to(q_prev, batch + (6,)).reshape(-1, 6)
+        B = T.shape[0]
+
+        Q = self.ik(T)                                            # (B, N, 8, 6)
+        adm = self.within_limits(Q) & ~np.isnan(Q[..., 0])        # (B, N, 8)
+        Qw = self._in_window(Q)                                   # joint values inside their windows
+        # Distance from each branch at pose n-1 to each branch at pose n: (B, N-1, 8, 8).
+        succ = _successors(Q, adm)                                # best successor of each branch (B, N-1, 8)
+        d0 = _angle_diff_sq(Q[:, 0], qp[:, None, :])
+        d0 = np.where(adm[:, 0], d0, np.inf)
+        first = np.argmin(d0, axis=-1)
+        any_adm = adm.any(axis=-1)
+
+        choice = np.full((B, N), -1, dtype=np.int64)
+        choice[:, 0] = np.where(any_adm[:, 0], first, -1)
+        follow = _follow_lists if B <= 64 else _follow_batched
+        choice = follow(choice, succ, adm, Q, qp)
+
+        ok = choice >= 0
+        idx = np.where(ok, choice, 0)
+        q = np.take_along_axis(Qw, idx[:, :, None, None], axis=2)[:, :, 0, :]
+        raw = np.take_along_axis(Q, idx[:, :, None, None], axis=2)[:, :, 0, :]
+        q = np.where(ok[..., None], q, np.nan)
+        full = (self.limits[:, 1] - self.limits[:, 0]) >= TWO_PI - LIMIT_TOL_RAD
+        if np.any(full):
+            q[..., full] = self._unwrap_full(raw, ok, qp)[..., full]
+        return q.reshape(batch + (N, 6)), ok.reshape(batch + (N,))
+
+    @staticmethod
+    def _unwrap_full(raw, ok, qp):
+        """Continuous representatives along the valid rows of raw (B, N, 6), starting from qp (B, 6)."""
+        B, N, _ = raw.shape
+        pos = np.where(ok, np.arange(N)[None, :], -1)
+        last = np.maximum.accumulate(pos, axis=1)                 # last valid index <= n
+        prev = np.concatenate([np.full((B, 1), -1), last[:, :-1]], axis=1)
+        ref = np.where((prev >= 0)[..., None],
+                       np.take_along_axis(raw, np.maximum(prev, 0)[..., None], axis=1), qp[:, None, :])
+        step = np.where(ok[..., None], wrap_angle(raw - ref), 0.0)
+        return qp[:, None, :] + np.cumsum(step, axis=1)
+
+    # ---- printing ---------------------------------------------------------------------------------
+    def __str__(self) -> str:
+        dh = self.dh
+        head = (f"{type(self).__name__}: {self.table_name}; L1 = {self.L1:g} m, L2 = {self.L2:g} m, "
+                f"L3 = {self.L3:g} m{' (ideal)' if self.ideal else ''}")
+        cols = ("j", "theta", "r (m)", "d (m)", "alpha", "q-", "q+")
+        rows = []
+        for i in range(6):
+            off = np.degrees(dh[i, 0])
+            theta = f"q{i + 1}" + (f" {off:+g}°" if off else "")
+            rows.append((str(i + 1), theta, f"{dh[i, 1]:g}", f"{dh[i, 2]:g}", f"{np.degrees(dh[i, 3]):g}°",
+                         f"{np.degrees(self.limits[i, 0]):g}°", f"{np.degrees(self.limits[i, 1]):g}°"))
+        w = [max(len(c), *(len(r[k]) for r in rows)) for k, c in enumerate(cols)]
+        line = "+" + "+".join("-" * (x + 2) for x in w) + "+"
+        fmt = "| " + " | ".join("{:>%d}" % x for x in w) + " |"
+        out = [head, line, fmt.format(*cols), line, *(fmt.format(*r) for r in rows), line]
+        out.append("singularities: " + ", ".join(self.singularity_names))
+        return "\n".join(out)
+
+
+def _successors(Q: np.ndarray, adm: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """For each branch i at pose n, the admissible branch j at pose n + 1 nearest to it; (B, N-1, 8) int.
+
+    Q (B, N, 8, 6), adm (B, N, 8). Computed in chunks of poses so the (chunk, 8, 8, 6) temporaries stay in
+    cache (the 8x8 pairwise distances dominate ``ik_nearest``).
+    """
+    B, N = Q.shape[:2]
+    prev = Q[:, :-1].reshape(-1, 8, 6)
+    nxt = Q[:, 1:].reshape(-1, 8, 6)
+    adm_n = adm[:, 1:].reshape(-1, 8)
+    out = np.empty(prev.shape[:2], dtype=np.int64)
+    for s in range(0, prev.shape[0], chunk):  # chunks of poses, for cache locality
+        e = s + chunk
+        D = _angle_diff_sq(nxt[s:e, None, :, :], prev[s:e, :, None, :])
+        out[s:e] = np.argmin(np.where(adm_n[s:e, None, :], D, np.inf), axis=-1)
+    return out.reshape(B, N - 1, 8)
+
+
+def _nearest_admissible(Qn: np.ndarray, adm_n: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Index of the admissible branch of Qn (..., 8, 6) nearest ref (..., 6)."""
+    d = _angle_diff_sq(Qn, ref[..., None, :])
+    return np.argmin(np.where(adm_n, d, np.inf), axis=-1)
+
+
+def _follow_lists(choice, succ, adm, Q, qp):
+    """Follow the successor table with plain integer loops (small batches)."""
+    B, N = choice.shape
+    any_adm = adm.any(axis=-1)
+    succ_l = succ.tolist()
+    adm_l = any_adm.tolist()
+    ch = choice.tolist()
+    for b in range(B):
+        last_n, last_k = (0, ch[b][0]) if adm_l[b][0] else (-1, -1)
+        for n in range(1, N):
+            if not adm_l[b][n]:
+                continue
+            if last_n == n - 1:
+                k = succ_l[b][n - 1][last_k]
+            else:  # first admissible pose after a gap: compare with the last chosen q directly
+                ref = qp[b] if last_n < 0 else Q[b, last_n, last_k]
+                k = int(_nearest_admissible(Q[b, n], adm[b, n], ref))
+            ch[b][n] = k
+            last_n, last_k = n, k
+    return np.asarray(ch, dtype=np.int64)
+
+
+def _follow_batched(choice, succ, adm, Q, qp):
+    """Follow the successor table with one vectorised step per pose (large batches)."""
+    B, N = choice.shape
+    any_adm = adm.any(axis=-1)
+    rows = np.arange(B)
+    last_n = np.where(any_adm[:, 0], 0, -1)
+    last_k = np.where(any_adm[:, 0], choice[:, 0], 0)
+    for n in range(1, N):
+        k = succ[rows, n - 1, last_k]
+        gap = any_adm[:, n] & (last_n != n - 1)
+        if np.any(gap):
+            g = np.nonzero(gap)[0]
+            ref = np.where((last_n[g] < 0)[:, None], qp[g], Q[g, np.maximum(last_n[g], 0), last_k[g]])
+            k[g] = _nearest_admissible(Q[g, n], adm[g, n], ref)
+        sel = any_adm[:, n]
+        choice[:, n] = np.where(sel, k, -1)
+        last_n = np.where(sel, n, last_n)
+        last_k = np.where(sel, k, last_k)
+    return choice
+
+
+# ---- closed-form pieces shared by the elbow and dual-elbow solvers -------------------------------------
+#: |cos| of the elbow/knee angle may exceed 1 by this much from rounding at full reach before a pose is
+#: declared unreachable (1e-12 in cos is ~1e-13 m of position at human limb lengths).
+REACH_TOL = 1e-12
+#: Below this |sin| of the middle angle, the outer two axes of a Z-X-Z-X-Z triple are treated as aligned.
+ALIGNED_TOL = 1e-12
+
+
+def rot_zpz(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rz(a) . Rx(-pi/2) . Rz(b) for broadcast arrays a, b; shape (..., 3, 3)."""
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    ca, sa, cb, sb = np.broadcast_arrays(ca, sa, cb, sb)
+    R = np.empty(ca.shape + (3, 3))
+    R[..., 0, 0] = cb * ca
+    R[..., 1, 0] = cb * sa
+    R[..., 2, 0] = -sb
+    R[..., 0, 1] = -sb * ca
+    R[..., 1, 1] = -sb * sa
+    R[..., 2, 1] = -cb
+    R[..., 0, 2] = -sa
+    R[..., 1, 2] = ca
+    R[..., 2, 2] = 0.0
+    return R
+
+
+def decompose_zpzpz(M: np.ndarray):
+    """Angles (a, b, c) with M = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2) Rz(c); both solutions.
+
+    M is (..., 3, 3). Returns three (..., 2) arrays: index 0 has sin b >= 0, index 1 is the flip
+    (a + pi, -b, c + pi). Where sin b ~ 0 (outer axes aligned, only a -+ c is determined) a = 0 is the
+    convention for index 0. Third column of M = (-cos a sin b, -sin a sin b, -cos b); c is then taken from
+    the residual rotation so that the product reproduces M to rounding.
+    """
+    m02, m12, m22 = M[..., 0, 2], M[..., 1, 2], M[..., 2, 2]
+    n = np.hypot(m02, m12)
+    b = np.arctan2(n, -m22)
+    a = np.where(n > ALIGNED_TOL, np.arctan2(-m12, -m02), 0.0)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    # X = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2): col0 = (ca cb, sa cb, -sb), col1 = (sa, -ca, 0); Rz(c) = X^T M.
+    m0 = M[..., :, 0]
+    n00 = ca * cb * m0[..., 0] + sa * cb * m0[..., 1] - sb * m0[..., 2]
+    n10 = sa * m0[..., 0] - ca * m0[..., 1]
+    c = np.arctan2(n10, n00)
+    return (np.stack([a, a + np.pi], axis=-1), np.stack([b, -b], axis=-1), np.stack([c, c + np.pi], axis=-1))
+
+
+def elbow_angle(dist2: np.ndarray, L1: float, L2: float):
+    """(cos, sin >= 0) of the relative angle of two links L1, L2 whose far ends are sqrt(dist2) apart.
+
+    NaN where the distance is outside [|L1 - L2|, L1 + L2] beyond ``REACH_TOL`` (never clamped further).
+    """
+    c = (dist2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    c = np.where(np.abs(c) <= 1.0 + REACH_TOL, np.clip(c, -1.0, 1.0), np.nan)
+    return c, np.sqrt(1.0 - c * c)

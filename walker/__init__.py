@@ -8,7 +8,9 @@ from .motion import JOINT_GROUPS, PARENTS, SEGMENTS, Motion
 from .dh import ChainTrack, DHChain
 from .dual_elbow import DualElbowChain, dual_elbow
 from .elbow import ElbowChain, elbow
+from .body import HumanModel
 
 __all__ = ["Motion", "SEGMENTS", "PARENTS", "JOINT_GROUPS"]
 __all__ += ["elbow", "dual_elbow", "ElbowChain", "DualElbowChain", "DHChain", "ChainTrack"]
+__all__ += ["HumanModel"]
 __version__ = "0.1.0"

@@ -1,0 +1,331 @@
+"""BVH (Biovision hierarchy) export of a :class:`walker.Motion`, and the Euler-angle helpers it uses.
+
+Skeleton. One BVH joint per segment, named as the segment, in the tree ``walker.PARENTS`` (root: the waist).
+A segment's joint is its anchor point: p_k = centers[k] + rotations[k] @ anchors[k] in {W}. The BVH frame of
+joint k is the segment's ellipsoid frame (``rotations[k]``), so an OFFSET is the constant position of a joint
+in its parent's ellipsoid frame, and a joint's rotation channels hold the relative rotation
+parent^-1 · child, as intrinsic Euler angles in the order written on its CHANNELS line (default ZXY:
+R = Rz(a) · Rx(b) · Ry(c), the angles in the order of the channels). The root has three position channels
+(Xposition Yposition Zposition, absolute) and its rotation relative to the file axes. Leaf segments end in
+an End Site at the far side of the ellipsoid (the anchor mirrored through the centre).
+
+Axes. ``up="y"`` (default) writes Y-up coordinates, as most BVH tools assume: file (x, y, z) =
+{W} (x, z, -y), and every frame is relabelled the same way (R_file = C · R · C^T). Blender's importer with
+its default options (Forward: -Z, Up: Y) then reproduces {W} exactly (z up, walking along +x).
+``up="z"`` writes {W} axes unchanged; import it in Blender with Forward: Y, Up: Z.
+
+Units. ``unit="m"`` (default; Blender import Scale 1.0) or ``unit="cm"`` (Scale 0.01). Angles in degrees,
+as BVH requires. Frame Time is the spacing of ``motion.times`` in seconds.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ._validation import check_range, check_shape
+from .motion import PARENTS, SEGMENTS, Motion, write_atomic
+
+__all__ = ["EULER_ORDERS", "UNITS", "matrices_from_euler", "euler_from_matrices", "joint_positions",
+           "bvh_text", "write_bvh"]
+
+#: Tait-Bryan orders accepted for the rotation channels (intrinsic: the first letter is applied first).
+EULER_ORDERS: tuple[str, ...] = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+#: Length units: scale from metres.
+UNITS: dict[str, float] = {"m": 1.0, "cm": 100.0}
+#: {W} -> file axes for each ``up`` choice (proper rotations).
+_AXES: dict[str, np.ndarray] = {
+    "y": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),
+    "z": np.eye(3),
+}
+#: A joint offset may vary over frames by this much (metres) before the skeleton is called non-rigid.
+RIGID_TOL_M = 1e-6
+_DECIMALS = 9
+#: Below this |cos(middle angle)| the decomposition is treated as gimbal-locked.
+_LOCK_EPS = 1e-7
+_AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
+
+
+def _check_order(order: str, name: str = "euler_order") -> str:
+    up = str(order).upper()
+    if up not in EULER_ORDERS:
+        raise ValueError(f"{name} must be one of {', '.join(EULER_ORDERS)} (or 'auto' for exports), got {order!r}")
+    return up
+
+
+def _axis_rotations(angle: np.ndarray, axis: int) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.zeros(np.shape(angle) + (3, 3))
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    R[..., axis, axis] = 1.0
+    R[..., i, i] = c
+    R[..., j, j] = c
+    R[..., i, j] = -s
+    R[..., j, i] = s
+    return R
+
+
+def matrices_from_euler(angles_rad, order: str = "ZXY") -> np.ndarray:
+    """Rotation matrices from intrinsic Euler angles, the BVH convention.
+
+    ``R = R_a(angles[..., 0]) @ R_b(angles[..., 1]) @ R_c(angles[..., 2])`` for ``order = "abc"``; each
+    R_axis is a right-handed rotation about that coordinate axis.
+
+    Parameters
+    ----------
+    angles_rad : array-like, shape (..., 3), radians, in the order of ``order``.
+    order : one of ``EULER_ORDERS``.
+
+    Returns
+    -------
+    (..., 3, 3) rotation matrices.
+    """
+    order = _check_order(order, "order")
+    a = check_shape(angles_rad, (3,), "angles_rad")
+    R = _axis_rotations(a[..., 0], _AXIS_INDEX[order[0]])
+    for n in (1, 2):
+        R = R @ _axis_rotations(a[..., n], _AXIS_INDEX[order[n]])
+    return R
+
+
+def euler_from_matrices(R, order: str = "ZXY") -> np.ndarray:
+    """Intrinsic Euler angles (inverse of :func:`matrices_from_euler`), radians, shape (..., 3).
+
+    The middle angle is in [-pi/2, pi/2], the others in (-pi, pi]. At gimbal lock (middle angle at
+    +-pi/2, |cos| < 1e-7) the last angle is set to 0 and the first carries the whole remaining rotation,
+    so ``matrices_from_euler(euler_from_matrices(R))`` still equals R.
+
+    Raises
+    ------
+    ValueError
+        ``R`` is not of shape (..., 3, 3) or not finite, or ``order`` is unknown.
+    """
+    order = _check_order(order, "order")
+    R = check_shape(R, (3, 3), "R")
+    a, b, c = (_AXIS_INDEX[ax] for ax in order)
+    # s = +1 for cyclic orders (XYZ, YZX, ZXY), -1 for the others.
+    s = 1.0 if (b - a) % 3 == 1 else -1.0
+    cos_mid = np.hypot(R[..., a, a], R[..., a, b])
+    mid = np.arctan2(s * R[..., a, c], cos_mid)
+    first = np.arctan2(-s * R[..., b, c], R[..., c, c])
+    last = np.arctan2(-s * R[..., a, b], R[..., a, a])
+    locked = cos_mid < _LOCK_EPS
+    if np.any(locked):
+        # With last = 0: R @ R_b(mid)^T = R_a(first).
+        M = R @ np.swapaxes(_axis_rotations(mid, b), -1, -2)
+        first_locked = np.arctan2(M[..., c, b] * s, M[..., b, b])
+        first = np.where(locked, first_locked, first)
+        last = np.where(locked, 0.0, last)
+    return np.stack([first, mid, last], axis=-1)
+
+
+def joint_positions(motion: Motion) -> np.ndarray:
+    """(F, S, 3) world positions of the segments' joints, p_k = centers[k] + rotations[k] @ anchors[k], metres.
+
+    Raises
+    ------
+    ValueError
+        ``motion.anchors`` is None or not of shape (S, 3).
+    """
+    S = len(motion.segments)
+    if motion.anchors is None:
+        raise ValueError("motion.anchors must be given (shape (S, 3), metres) to locate the joints, got None")
+    anchors = np.asarray(motion.anchors, dtype=np.float64)
+    if anchors.shape != (S, 3):
+        raise ValueError(f"motion.anchors must have shape ({S}, 3), got {anchors.shape}")
+    return motion.centers + np.einsum("fsij,sj->fsi", motion.rotations, anchors)
+
+
+def _tree(parents: Sequence[int], S: int) -> tuple[int, list[list[int]]]:
+    """Root index and children lists of a parent array; ValueError unless it is one tree over S nodes."""
+    parents = [int(p) for p in parents]
+    if len(parents) != S:
+        raise ValueError(f"parents must have one entry per segment ({S}), got {len(parents)}")
+    roots = [k for k, p in enumerate(parents) if p == -1]
+    if len(roots) != 1:
+        raise ValueError(f"parents must have exactly one root (-1), got {len(roots)}")
+    if any(not (-1 <= p < S) or p == k for k, p in enumerate(parents)):
+        raise ValueError(f"parents entries must be -1 or another segment's index in [0, {S - 1}], got {parents}")
+    children: list[list[int]] = [[] for _ in range(S)]
+    for k, p in enumerate(parents):
+        if p >= 0:
+            children[p].append(k)
+    seen, stack = set(), [roots[0]]
+    while stack:
+        k = stack.pop()
+        seen.add(k)
+        stack.extend(children[k])
+    if len(seen) != S:
+        raise ValueError("parents must form a tree: some segments are not reachable from the root (a cycle)")
+    return roots[0], children
+
+
+def _frame_time(times: np.ndarray, frame_time_s: float | None) -> float:
+    if frame_time_s is not None:
+        return check_range(frame_time_s, 0.0, np.inf, "frame_time_s", unit="s", lo_open=True, hi_open=True)
+    if len(times) < 2:
+        raise ValueError("frame_time_s must be given (seconds, > 0) for a motion with fewer than 2 frames")
+    dt = np.diff(np.asarray(times, dtype=np.float64))
+    mean = float(dt.mean())
+    if not (np.all(dt > 0) and np.abs(dt - mean).max() <= 1e-6 * mean):
+        raise ValueError("motion.times must be increasing and uniformly spaced (within 1e-6 relative) for BVH, "
+                         f"got spacings in [{dt.min():.6g}, {dt.max():.6g}] s")
+    return mean
+
+
+def _pick_orders(E: np.ndarray) -> list[str]:
+    """Per joint, the Euler order whose middle angle stays farthest from gimbal lock over all frames."""
+    best = []
+    for k in range(E.shape[1]):
+        margins = []
+        for order in EULER_ORDERS:
+            mid = euler_from_matrices(E[:, k], order)[:, 1]
+            margins.append(np.min(np.cos(mid)))
+        best.append(EULER_ORDERS[int(np.argmax(margins))])
+    return best
+
+
+def _fmt(values) -> str:
+    return " ".join(f"{v:.{_DECIMALS}f}" for v in _clean(np.asarray(values, dtype=np.float64)).ravel())
+
+
+def _clean(x: np.ndarray) -> np.ndarray:
+    """Round to the written precision and turn -0.0 into 0.0 (so the text shows no '-0.000')."""
+    return np.round(x, _DECIMALS) + 0.0
+
+
+def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str = "ZXY",
+             parents: Sequence[int] | None = None, frame_time_s: float | None = None) -> str:
+    """The BVH file contents for ``motion`` (conventions in the module docstring).
+
+    Parameters
+    ----------
+    motion : a Motion with ``anchors``.
+    unit : ``"m"`` or ``"cm"``, the length unit of the file.
+    up : ``"y"`` (Y-up file axes, Blender defaults Forward -Z / Up Y) or ``"z"`` ({W} axes).
+    euler_order : one of ``EULER_ORDERS`` for every joint, or ``"auto"``: per joint, the order farthest from
+        gimbal lock over the motion.
+    parents : parent index per segment (-1 for the root); default ``walker.PARENTS``, which requires
+        ``motion.segments == walker.SEGMENTS``.
+    frame_time_s : seconds per frame; default the (uniform) spacing of ``motion.times``.
+
+    Raises
+    ------
+    ValueError
+        Bad option; anchors missing; non-uniform times; rotations not proper rotations; a joint offset not
+        constant in its parent's frame within 1e-6 m (a non-rigid skeleton).
+    """
+    if unit not in UNITS:
+        raise ValueError(f"unit must be one of {', '.join(UNITS)}, got {unit!r}")
+    if up not in _AXES:
+        raise ValueError(f"up must be one of {', '.join(_AXES)}, got {up!r}")
+    auto = str(euler_order).lower() == "auto"
+    if not auto:
+        euler_order = _check_order(euler_order)
+    names = tuple(motion.segments)
+    S = len(names)
+    if parents is None:
+        if names != SEGMENTS:
+            raise ValueError("parents must be given (one index per segment, -1 for the root) when "
+                             "motion.segments differ from walker.SEGMENTS")
+        parents = PARENTS
+    root, children = _tree(parents, S)
+    for k, name in enumerate(names):
+        if not name or any(ch.isspace() for ch in name):
+            raise ValueError(f"motion.segments names must be non-empty without spaces for BVH, got {name!r}")
+    dt = _frame_time(motion.times, frame_time_s)
+
+    R = np.asarray(motion.rotations, dtype=np.float64)
+    err = np.abs(np.einsum("fsji,fsjk->fsik", R, R) - np.eye(3)).max(initial=0.0)
+    if err > 1e-6 or np.any(np.linalg.det(R) <= 0):
+        raise ValueError(f"motion.rotations must be proper rotations (max |R^T R - I| = {err:.3g}, "
+                         "allowed 1e-6, and det +1)")
+    p = joint_positions(motion)
+    scale = UNITS[unit]
+    C = _AXES[up]
+
+    offsets = np.zeros((S, 3))
+    for k in range(S):
+        j = int(parents[k])
+        if j < 0:
+            continue
+        local = np.einsum("fji,fj->fi", R[:, j], p[:, k] - p[:, j])
+        offsets[k] = local.mean(axis=0)
+        dev = np.abs(local - offsets[k]).max(initial=0.0)
+        if dev > RIGID_TOL_M:
+            raise ValueError(f"motion is not a rigid skeleton: the joint of {names[k]!r} moves by {dev:.3g} m "
+                             f"in the frame of its parent {names[j]!r} (allowed {RIGID_TOL_M:g} m)")
+
+    # Relative rotations parent^-1 . child, relabelled to file axes: C E C^T (C R for the root).
+    E = np.empty_like(R)
+    par = np.array([int(q) for q in parents])
+    nonroot = par >= 0
+    E[:, nonroot] = np.einsum("fsji,fsjk->fsik", R[:, par[nonroot]], R[:, nonroot])
+    E[:, root] = R[:, root]
+    E = C @ E @ C.T
+    orders = _pick_orders(E) if auto else [euler_order] * S
+
+    ends = {}
+    for k in range(S):
+        if not children[k]:
+            a = np.asarray(motion.anchors, dtype=np.float64)[k]
+            if np.linalg.norm(a) > 1e-9:
+                ends[k] = -2.0 * a
+            else:
+                semi = motion.frame_semi_axes(0)[k]
+                i = int(np.argmax(semi))
+                ends[k] = np.eye(3)[i] * semi[i]
+
+    lines = ["HIERARCHY"]
+    columns = []
+
+    def emit(k: int, depth: int) -> None:
+        pad = "  " * depth
+        rot = " ".join(f"{ax}rotation" for ax in orders[k])
+        if k == root:
+            lines.append(f"{pad}ROOT {names[k]}")
+            lines.append(f"{pad}{{")
+            lines.append(f"{pad}  OFFSET {_fmt(np.zeros(3))}")
+            lines.append(f"{pad}  CHANNELS 6 Xposition Yposition Zposition {rot}")
+            columns.append(p[:, k] @ C.T * scale)
+        else:
+            lines.append(f"{pad}JOINT {names[k]}")
+            lines.append(f"{pad}{{")
+            lines.append(f"{pad}  OFFSET {_fmt(C @ offsets[k] * scale)}")
+            lines.append(f"{pad}  CHANNELS 3 {rot}")
+        angles = np.unwrap(euler_from_matrices(E[:, k], orders[k]), axis=0)
+        columns.append(np.degrees(angles))
+        for child in children[k]:
+            emit(child, depth + 1)
+        if not children[k]:
+            lines.append(f"{pad}  End Site")
+            lines.append(f"{pad}  {{")
+            lines.append(f"{pad}    OFFSET {_fmt(C @ ends[k] * scale)}")
+            lines.append(f"{pad}  }}")
+        lines.append(f"{pad}}}")
+
+    emit(root, 0)
+    lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {dt:.{_DECIMALS}f}"]
+    buf = io.StringIO()
+    np.savetxt(buf, _clean(np.concatenate(columns, axis=1)), fmt=f"%.{_DECIMALS}f", delimiter=" ")
+    return "\n".join(lines) + "\n" + buf.getvalue()
+
+
+def write_bvh(motion: Motion, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",
+              euler_order: str = "ZXY", parents: Sequence[int] | None = None,
+              frame_time_s: float | None = None) -> Path:
+    """Write :func:`bvh_text` of ``motion`` to ``path`` atomically; returns the path.
+
+    Raises
+    ------
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
+    ValueError
+        As :func:`bvh_text`.
+    """
+    text = bvh_text(motion, unit=unit, up=up, euler_order=euler_order, parents=parents,
+                    frame_time_s=frame_time_s)
+    return write_atomic(path, lambda f: f.write(text.encode("ascii")), overwrite=overwrite)

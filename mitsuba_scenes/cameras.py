@@ -1,7 +1,8 @@
 """Camera placement for a walk: the paper's 45 degree and side views (Figs. 11, 12), front, or explicit.
 
 A named view is a direction relative to the walking direction: azimuth (degrees in the ground plane from the
-walking direction toward the walker's left) and elevation (degrees above the horizontal through the target).
+walking direction toward the walker's right, so the walker crosses the image from left to right) and
+elevation (degrees above the horizontal through the target).
 The target is at half the figure's height, above the {B} origin of the frame (``track=True``) or above the
 middle of the whole walk (``track=False``, one fixed camera that frames every frame). {W}: z up, floor z = 0;
 metres.
@@ -26,13 +27,13 @@ __all__ = ["ViewSpec", "VIEWS", "CAMERA_OPTIONS", "DEFAULT_FOV_DEG", "DEFAULT_FI
 
 @dataclass(frozen=True)
 class ViewSpec:
-    """A named view: azimuth from the walking direction toward the walker's left, elevation; degrees."""
+    """A named view: azimuth from the walking direction toward the walker's right, elevation; degrees."""
 
     azimuth_deg: float
     elevation_deg: float
 
 
-#: Built-in views. "45": ahead-left at 45 degrees, slightly above (Fig. 11); "side": from the walker's left,
+#: Built-in views. "45": ahead-right at 45 degrees, slightly above (Fig. 11); "side": from the walker's right,
 #: level with the target at half the figure height, about hip height (Fig. 12); "front": from ahead.
 VIEWS: Mapping[str, ViewSpec] = MappingProxyType({
     "45": ViewSpec(45.0, 20.0),
@@ -84,8 +85,8 @@ def figure_height(motion) -> float:
 
 def _eye_direction(direction: np.ndarray, azimuth_deg: float, elevation_deg: float) -> np.ndarray:
     az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
-    left = np.cross(_Z, direction)
-    horiz = math.cos(az) * direction + math.sin(az) * left
+    right = np.cross(direction, _Z)
+    horiz = math.cos(az) * direction + math.sin(az) * right
     return math.cos(el) * horiz + math.sin(el) * _Z
 
 
@@ -191,10 +192,11 @@ def camera_for(motion, frame: int, view, width: int, height: int, **options) -> 
 def floor_extent(motion, camera_distance_m: float) -> tuple[np.ndarray, float]:
     """Floor centre (3,) on z = 0 under the middle of the walk, and its half size in metres.
 
-    The half size covers the walk plus twice the camera distance, so the floor reaches past the camera.
+    The half size covers the walk plus ten camera distances, so from the named views the floor's far edge
+    stays near or above the horizon.
     """
     p = motion.body[:, :3, 3]
     lo, hi = p.min(axis=0), p.max(axis=0)
     center = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.0])
-    half = 0.5 * float(max(hi[0] - lo[0], hi[1] - lo[1])) + 2.0 * camera_distance_m + 2.0
+    half = 0.5 * float(max(hi[0] - lo[0], hi[1] - lo[1])) + 10.0 * camera_distance_m + 2.0
     return center, half

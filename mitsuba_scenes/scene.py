@@ -261,7 +261,7 @@ OPTIONS: Mapping[str, str] = MappingProxyType({
     "track": "True: the camera follows {B}; False: fixed, framing the whole walk",
     "distance_m": "camera distance from the target, metres (default: figure fills `fill` of the image height)",
     "fov_deg": "horizontal field of view, degrees",
-    "azimuth_deg": "camera azimuth from the walking direction toward the walker's left, degrees",
+    "azimuth_deg": "camera azimuth from the walking direction toward the walker's right, degrees",
     "elevation_deg": "camera elevation above the horizontal through the target, degrees",
     "fill": "fraction of the image height the figure fills (default distance)",
     "near_clip": "near clip distance, metres",
@@ -289,8 +289,8 @@ def describe(motion, frame: int, view="45", width: int = 640, height: int = 480,
     ----------
     motion : walker.Motion
     frame : int in [0, motion.n_frames - 1].
-    view : "45" (45 degrees to the walking direction, ahead-left and above; paper Fig. 11), "side" (from the
-        walker's left at about hip height, Fig. 12), "front" (from ahead), a :class:`Camera` (used as is,
+    view : "45" (45 degrees to the walking direction, ahead-right and above; paper Fig. 11), "side" (from the
+        walker's right at about hip height, Fig. 12), "front" (from ahead), a :class:`Camera` (used as is,
         ``width``/``height`` ignored) or a tuple ``(eye, target, up, fov_deg)``.
     width, height : image size in pixels, in [1, 16384].
     floor : include a diffuse floor at z = 0 under the walk.

@@ -82,3 +82,38 @@ def synthetic_walk(n_frames: int = 8, speed: float = 1.3, heading_rad: float = 0
                   body=body, phase={"right": np.zeros(n_frames, int), "left": np.zeros(n_frames, int)},
                   contact={"right": np.ones(n_frames, bool), "left": np.ones(n_frames, bool)},
                   meta={"synthetic": True})
+
+
+def model_walk(n_frames: int = 6, speed: float = 1.3) -> Motion:
+    """The anthropometric ``walker.HumanModel`` figure, its leg and arm joints swung sinusoidally about the
+    standing pose, {B} moving along +x: a real 16-ellipsoid figure without the gait planner."""
+    from walker import HumanModel
+
+    model = HumanModel()
+    t = np.arange(n_frames) / 25.0
+    s = np.sin(2 * np.pi * t / 1.1)[:, None]
+    base = model.standing_joints()
+    swing = np.array([0.0, 0.35, 0.0, 0.2, 0.1, 0.0])
+    joints = {
+        "right_leg": base["right_leg"] + s * swing, "left_leg": base["left_leg"] - s * swing,
+        "right_arm": base["right_arm"] - s * 0.5 * swing, "left_arm": base["left_arm"] + s * 0.5 * swing,
+        "body": np.zeros((n_frames, 3)), "head": np.zeros((n_frames, 3)),
+    }
+    body = np.tile(model.standing_body(), (n_frames, 1, 1))
+    body[:, 0, 3] = speed * t
+    centers, rotations = model.segment_poses(joints, body)
+    return Motion(times=t, segments=SEGMENTS, centers=centers, semi_axes=np.asarray(model.semi_axes),
+                  rotations=rotations, joints=joints, body=body,
+                  phase={"right": np.zeros(n_frames, int), "left": np.zeros(n_frames, int)},
+                  contact={"right": np.ones(n_frames, bool), "left": np.ones(n_frames, bool)},
+                  meta={"synthetic": "HumanModel swing"})
+
+
+def test_walk() -> Motion:
+    """A short real walk, ``walker.walk(HumanModel(), 1.3, steps=2, samples_per_step=4)``, when the gait
+    planner is available; else :func:`model_walk`."""
+    import walker
+
+    if hasattr(walker, "walk"):
+        return walker.walk(walker.HumanModel(), 1.3, steps=2, samples_per_step=4)
+    return model_walk(8)

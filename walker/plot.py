@@ -1,0 +1,179 @@
+"""Joint-angle profiles over a gait cycle, in the spirit of the paper's Figures 9 (legs) and 10 (arms).
+
+matplotlib is an optional extra (``pip install "walker[plot]"``); it is imported only when a plot is made,
+and only through its object-oriented API with the Agg canvas (no display, no pyplot global state).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ._validation import check_int, check_range
+from .motion import Motion, write_atomic
+
+__all__ = ["FORMATS", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles"]
+
+#: File suffixes accepted by ``plot_joint_profiles(path=...)`` and the matplotlib format used for each.
+FORMATS: dict[str, str] = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+_LIMB_TITLES = {"leg": "Legs (cf. Fig. 9)", "arm": "Arms (cf. Fig. 10)"}
+_HEEL_STRIKE = 0
+_SWING = 3
+
+
+def _heel_strikes(phase: np.ndarray) -> np.ndarray:
+    """Frame indices where the phase label turns to heel strike (0); frame 0 counts if it is labelled 0."""
+    phase = np.asarray(phase)
+    starts = np.flatnonzero((phase[1:] == _HEEL_STRIKE) & (phase[:-1] != _HEEL_STRIKE)) + 1
+    return np.concatenate([[0], starts]) if len(phase) and phase[0] == _HEEL_STRIKE else starts
+
+
+def gait_cycle_frames(motion: Motion, side: str = "right") -> tuple[int, int]:
+    """First complete gait cycle of ``side``: frames (i0, i1) of two successive heel strikes, i1 inclusive.
+
+    Heel strikes are read from ``motion.phase[side]`` (label 0, ``walker.gait.PHASES``). Without two of them,
+    the cycle starts at the first heel strike (or frame 0) and lasts ``motion.meta["cycle_s"]`` seconds,
+    ending at the nearest frame.
+
+    Raises
+    ------
+    ValueError
+        ``side`` unknown, or the motion holds no complete cycle by either rule.
+    """
+    if side not in ("right", "left"):
+        raise ValueError(f"side must be 'right' or 'left', got {side!r}")
+    times = np.asarray(motion.times, dtype=np.float64)
+    strikes = _heel_strikes(motion.phase[side]) if side in motion.phase else np.array([], dtype=int)
+    if len(strikes) >= 2:
+        return int(strikes[0]), int(strikes[1])
+    cycle_s = motion.meta.get("cycle_s")
+    if cycle_s is None:
+        raise ValueError(f"motion has fewer than two {side} heel strikes in motion.phase[{side!r}] and no "
+                         "meta['cycle_s']: no gait cycle to plot (use cycle=False to plot over time)")
+    cycle_s = check_range(cycle_s, 0.0, np.inf, "motion.meta['cycle_s']", unit="s", lo_open=True, hi_open=True)
+    i0 = int(strikes[0]) if len(strikes) else 0
+    t1 = times[i0] + cycle_s
+    if t1 > times[-1] + 1e-9 * max(1.0, cycle_s):
+        raise ValueError(f"motion spans {times[-1] - times[i0]:.4g} s from its first {side} heel strike, less "
+                         f"than one gait cycle (meta['cycle_s'] = {cycle_s:.4g} s); use cycle=False")
+    return i0, int(np.argmin(np.abs(times - t1)))
+
+
+def _unwrap_deg(q_rad: np.ndarray) -> np.ndarray:
+    """Degrees, continuous over frames (no +-180 jumps), shifted by whole turns so the mean is in (-180, 180]."""
+    deg = np.degrees(np.unwrap(q_rad, axis=0))
+    turns = np.round(deg.mean(axis=0) / 360.0)
+    return deg - 360.0 * turns
+
+
+def joint_profiles(motion: Motion, limb: str, *, cycle: bool = True) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The data behind one column of the plot: x (% of the right gait cycle, or seconds) and, for
+    ``"right"``/``"left"``, the (N, 6) joint angles of that ``limb`` (``"leg"`` or ``"arm"``) in degrees.
+
+    Raises
+    ------
+    ValueError
+        Unknown limb, missing joint group, or no gait cycle (see :func:`gait_cycle_frames`).
+    """
+    if limb not in _LIMB_TITLES:
+        raise ValueError(f"limb must be one of {', '.join(_LIMB_TITLES)}, got {limb!r}")
+    times = np.asarray(motion.times, dtype=np.float64)
+    if cycle:
+        i0, i1 = gait_cycle_frames(motion, "right")
+        x = (times[i0:i1 + 1] - times[i0]) / (times[i1] - times[i0]) * 100.0
+    else:
+        i0, i1 = 0, len(times) - 1
+        x = times.copy()
+    out = {}
+    for side in ("right", "left"):
+        key = f"{side}_{limb}"
+        if key not in motion.joints:
+            raise ValueError(f"motion.joints must hold {key!r} to plot the {limb} profiles")
+        q = np.asarray(motion.joints[key], dtype=np.float64)
+        out[side] = _unwrap_deg(q)[i0:i1 + 1]
+    return x, out
+
+
+def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs: Sequence[str] = ("leg", "arm"),
+                        overwrite: bool = False, dpi: int = 100, figsize: tuple[float, float] | None = None):
+    """Joint angles θ1..θ6 of the legs and arms, right (solid) and left (dashed), in degrees.
+
+    Parameters
+    ----------
+    motion : a walk (``walker.walk``) or any Motion with ``joints["right_leg"]`` etc., radians.
+    path : optional output file; the format follows the suffix (``.png``, ``.pdf`` or ``.svg``), written
+        atomically.
+    cycle : True: one gait cycle, x in % from a right heel strike to the next (:func:`gait_cycle_frames`);
+        vertical lines mark each foot's toe off. False: the whole motion, x in seconds.
+    limbs : columns, from ``"leg"`` and ``"arm"``.
+    overwrite : replace an existing ``path``.
+    dpi, figsize : raster resolution and figure size in inches (default 4.5 wide per column, 11 tall).
+
+    Returns
+    -------
+    matplotlib.figure.Figure (6 rows × len(limbs) axes), drawn on an Agg canvas.
+
+    Raises
+    ------
+    ImportError
+        matplotlib is missing (install the ``walker[plot]`` extra).
+    ValueError
+        Bad ``limbs``, ``path`` suffix, ``dpi``; no gait cycle in the motion.
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
+    """
+    limbs = tuple(limbs)
+    if not limbs or any(limb not in _LIMB_TITLES for limb in limbs) or len(set(limbs)) != len(limbs):
+        raise ValueError(f"limbs must be distinct names from {', '.join(_LIMB_TITLES)}, got {limbs!r}")
+    fmt = None
+    if path is not None:
+        path = Path(path)
+        fmt = FORMATS.get(path.suffix.lower())
+        if fmt is None:
+            raise ValueError(f"path must end in one of {', '.join(FORMATS)}, got {str(path)!r}")
+        if path.exists() and not overwrite:
+            raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
+    dpi = check_int(dpi, 10, "dpi", hi=1200)
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError as exc:
+        raise ImportError('walker.plot needs matplotlib, an optional extra: pip install "walker[plot]"') from exc
+
+    columns = [joint_profiles(motion, limb, cycle=cycle) for limb in limbs]
+    if figsize is None:
+        figsize = (4.5 * len(limbs), 11.0)
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(6, len(limbs), sharex=True, squeeze=False)
+    toe_off = {}
+    if cycle:
+        i0, i1 = gait_cycle_frames(motion, "right")
+        for side in ("right", "left"):
+            if side in motion.phase:
+                swing = np.flatnonzero(np.asarray(motion.phase[side])[i0:i1 + 1] == _SWING)
+                if len(swing):
+                    toe_off[side] = swing[0]
+    for c, (limb, (x, q)) in enumerate(zip(limbs, columns)):
+        axes[0, c].set_title(_LIMB_TITLES[limb])
+        for j in range(6):
+            ax = axes[j, c]
+            ax.plot(x, q["right"][:, j], "-", color="tab:red", label="right")
+            ax.plot(x, q["left"][:, j], "--", color="tab:blue", label="left")
+            for side, style in (("right", "-"), ("left", "--")):
+                if side in toe_off:
+                    ax.axvline(x[toe_off[side]], color="0.6", lw=0.8, ls=style)
+            ax.set_ylabel(rf"$\theta_{j + 1}$ (deg)")
+            ax.grid(True, lw=0.3)
+        axes[-1, c].set_xlabel("% gait cycle (right heel strike = 0)" if cycle else "time (s)")
+        if cycle:
+            axes[-1, c].set_xlim(0.0, 100.0)
+    axes[0, 0].legend(loc="best", fontsize="small")
+    speed = motion.meta.get("speed_m_s")
+    fig.suptitle("Joint-angle profiles" + (f", {float(speed):.2f} m/s" if speed is not None else "")
+                 + ("; grey lines: toe off" if toe_off else ""))
+    if path is not None:
+        write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi), overwrite=overwrite)
+    return fig

@@ -366,43 +366,40 @@ class HumanModel:
             raise ValueError(f"joints is missing {missing}")
         q_body = check_shape(joints["body"], (3,), "joints['body']")
         batch = np.broadcast_shapes(T_B2W.shape[:-2], q_body.shape[:-1])
-        poses: dict[str, np.ndarray] = {}
+        out = np.empty(batch + (len(SEGMENTS), 4, 4))
+        index = {name: k for k, name in enumerate(SEGMENTS)}
 
         T_waist = T_B2W @ self.waist_frame(q_body)
         T_back = T_waist @ self._T_lumbar @ _rot_z(q_body[..., 2])
-        T_head = T_back @ self._T_neck
         h = check_shape(joints["head"], (3,), "joints['head']")
-        T_head = T_head @ _rot_z(h[..., 0]) @ _rot_y(h[..., 1]) @ _rot_x(h[..., 2])
-        poses["waist"] = T_waist @ _translation(0.0, 0.0, self._trunk_centre_z["waist"])
-        poses["chest"] = T_back @ _translation(0.0, 0.0, self._trunk_centre_z["chest"])
-        poses["back"] = T_back @ _translation(0.0, 0.0, self._trunk_centre_z["back"])
-        poses["head"] = T_head @ _translation(0.0, 0.0, self._head_centre_z)
+        T_head = T_back @ self._T_neck @ _rot_z(h[..., 0]) @ _rot_y(h[..., 1]) @ _rot_x(h[..., 2])
+        out[..., index["waist"], :, :] = _lift(T_waist, self._trunk_centre_z["waist"])
+        out[..., index["chest"], :, :] = _lift(T_back, self._trunk_centre_z["chest"])
+        out[..., index["back"], :, :] = _lift(T_back, self._trunk_centre_z["back"])
+        out[..., index["head"], :, :] = _lift(T_head, self._head_centre_z)
 
+        foot_pose = self.foot_tool @ _translation(*self.foot_ellipsoid[0])
         for side in SIDES:
             q_leg = check_shape(joints[f"{side}_leg"], (6,), f"joints['{side}_leg']")
             chain = self.right_leg if side == "right" else self.left_leg
-            F = (T_waist @ self._T_hip[side])[..., None, :, :] @ chain.fk_all(q_leg)
-            poses[f"{side}_thigh"] = _bone(F[..., 0, :, :], F[..., 3, :, :])
-            poses[f"{side}_shank"] = _bone(F[..., 3, :, :], F[..., 4, :, :])
-            T_foot = F[..., 6, :, :] @ self.foot_tool
-            poses[f"{side}_foot"] = T_foot @ _translation(*self.foot_ellipsoid[0])
+            # Frames 0 (hip), 3 (knee), 4 (ankle) and 6 (toe tip) of the leg, in {W}.
+            F = (T_waist @ self._T_hip[side])[..., None, :, :] @ chain.fk_all(q_leg)[..., [0, 3, 4, 6], :, :]
+            out[..., index[f"{side}_thigh"], :, :] = _bone(F[..., 0, :, :], F[..., 1, :, :])
+            out[..., index[f"{side}_shank"], :, :] = _bone(F[..., 1, :, :], F[..., 2, :, :])
+            out[..., index[f"{side}_foot"], :, :] = F[..., 3, :, :] @ foot_pose
 
             q_arm = check_shape(joints[f"{side}_arm"], (6,), f"joints['{side}_arm']")
             chain = self.right_arm if side == "right" else self.left_arm
-            F = (T_back @ self._T_shoulder[side])[..., None, :, :] @ chain.fk_all(q_arm)
-            poses[f"{side}_upper_arm"] = _bone(F[..., 1, :, :], F[..., 2, :, :])
-            poses[f"{side}_forearm"] = _bone(F[..., 2, :, :], F[..., 3, :, :])
-            hand = F[..., 6, :, :].copy()
+            # Frames 1 (shoulder), 2 (elbow), 3 (wrist) and 6 (hand end), in {W}.
+            F = (T_back @ self._T_shoulder[side])[..., None, :, :] @ chain.fk_all(q_arm)[..., [1, 2, 3, 6], :, :]
+            out[..., index[f"{side}_upper_arm"], :, :] = _bone(F[..., 0, :, :], F[..., 1, :, :])
+            out[..., index[f"{side}_forearm"], :, :] = _bone(F[..., 1, :, :], F[..., 2, :, :])
+            hand = out[..., index[f"{side}_hand"], :, :]
+            hand[...] = F[..., 3, :, :]
             hand[..., :3, :3] = hand[..., :3, :3] @ self._hand_axes
             hand[..., :3, 3] -= hand[..., :3, 0] * (self.hand / 2)
-            poses[f"{side}_hand"] = hand
 
-        centers = np.empty(batch + (len(SEGMENTS), 3))
-        rotations = np.empty(batch + (len(SEGMENTS), 3, 3))
-        for k, name in enumerate(SEGMENTS):
-            centers[..., k, :] = poses[name][..., :3, 3]
-            rotations[..., k, :, :] = poses[name][..., :3, :3]
-        return centers, rotations
+        return out[..., :3, 3], out[..., :3, :3]
 
     def __str__(self) -> str:
         rows = [f"HumanModel(height={self.height:.3f} m)"]
@@ -412,6 +409,13 @@ class HumanModel:
         rows.append(f"  {'foot (L3)':<16} {self.foot:.4f} m")
         rows.append(f"  {'hip_height':<16} {self.hip_height:.4f} m")
         return "\n".join(rows)
+
+
+def _lift(T: np.ndarray, dz: float) -> np.ndarray:
+    """T translated by ``dz`` metres along its own z axis."""
+    out = T.copy()
+    out[..., :3, 3] += T[..., :3, 2] * dz
+    return out
 
 
 def _bone(T_prox: np.ndarray, T_dist: np.ndarray) -> np.ndarray:

@@ -7,14 +7,13 @@ neither shares code with walker.bvh.
 
 from __future__ import annotations
 
+import bvhio
 import numpy as np
 import pytest
 
 from test_motion_io import make_synthetic_motion, rodrigues
 from walker import PARENTS, SEGMENTS, Motion
 from walker.bvh import EULER_ORDERS, bvh_text, euler_from_matrices, joint_positions, matrices_from_euler
-
-bvhio = pytest.importorskip("bvhio")
 
 #: {W} -> file axes for up="y": file (x, y, z) = W (x, z, -y).
 C_YUP = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
@@ -94,7 +93,9 @@ def tiny_motion() -> Motion:
 
 
 def test_tiny_motion_text_line_by_line(tmp_path):
-    """Hand derivation (up="y": file = W (x, z, -y); frames relabelled C R C^T):
+    """Default options (metres, Y-up, euler_order="auto", which picks ZXY as no joint nears its lock).
+
+    Hand derivation (up="y": file = W (x, z, -y); frames relabelled C R C^T):
 
     root position C (1, 2, 3) = (1, 3, -2), then (2, 3, -2); root rotation I, then C Rz(90) C^T = Ry(90):
     ZXY angles (0, 0, 90). Thigh OFFSET C (0, -0.1, -0.05) = (0, -0.05, 0.1). Thigh relative rotation
@@ -240,7 +241,7 @@ def test_bvhio_reads_the_same_joint_positions(tmp_path, up, unit):
 def test_offsets_are_the_skeleton_offsets():
     """OFFSET lines are the joints' constant positions in the parent's frame (relabelled to file axes)."""
     m = make_synthetic_motion(n_frames=8)
-    names, parents, offsets, channels, _, _ = parse_bvh(bvh_text(m, up="y"))
+    names, parents, offsets, channels, _, _ = parse_bvh(bvh_text(m, up="y", euler_order="ZXY"))
     true = np.asarray(m.meta["offsets_m"]) @ C_YUP.T
     for k, name in enumerate(names):
         s = SEGMENTS.index(name)
@@ -329,3 +330,52 @@ def test_refuses_to_overwrite(tmp_path):
     assert path.read_text() == "keep me"
     m.to_bvh(path, overwrite=True)
     assert path.read_text().startswith("HIERARCHY\nROOT waist\n")
+
+
+def human_motion(n_frames: int = 24) -> Motion:
+    """The real skeleton (walker.HumanModel.segment_poses) with every joint swinging 0.25 rad about the
+    standing pose while {B} walks 1.3 m/s along +x; no gait planner involved."""
+    from walker import HumanModel
+
+    model = HumanModel(height=1.75)
+    t = np.arange(n_frames) / 50.0
+    rng = np.random.default_rng(5)
+    joints = {k: v + 0.25 * np.sin(2 * np.pi * t[:, None] + rng.uniform(0, 2 * np.pi, len(v)))
+              for k, v in model.standing_joints().items()}
+    body = np.tile(model.standing_body(), (n_frames, 1, 1))
+    body[:, 0, 3] = 1.3 * t
+    centers, rotations = model.segment_poses(joints, body)
+    return Motion(times=t, segments=SEGMENTS, centers=centers, semi_axes=model.semi_axes, rotations=rotations,
+                  joints=joints, body=body, phase={}, contact={}, anchors=model.anchors)
+
+
+def test_human_model_skeleton_exports_away_from_gimbal_lock(tmp_path):
+    """ZXY everywhere would put the thighs, upper arms and hands at X = +-90 deg when standing (and its channels
+    then jump); the default per-joint choice keeps every middle angle within +-60 deg and the channels smooth,
+    and both readers recover the joints."""
+    m = human_motion()
+    _, _, _, _, _, data_zxy = parse_bvh(bvh_text(m, euler_order="ZXY"))
+    path = m.to_bvh(tmp_path / "human.bvh")
+    text = path.read_text()
+    names, _, _, channels, _, data = parse_bvh(text)
+    col = 0
+    for k, chans in enumerate(channels):
+        rot = [i for i, ch in enumerate(chans) if ch.endswith("rotation")]
+        mid = data[:, col + rot[1]]
+        assert np.abs(mid).max() < 60.0, (names[k], chans)
+        col += len(chans)
+    # 50 frames/s, joints moving <= 0.25 * 2 pi rad/s: channels change smoothly (ZXY flips by 180 deg).
+    assert np.abs(np.diff(data[:, 3:], axis=0)).max() < 5.0
+    assert np.abs(np.diff(data_zxy[:, 3:], axis=0)).max() > 90.0
+    thigh = names.index("right_thigh")
+    assert np.abs(np.abs(data_zxy[:, 6 + 3 * (thigh - 1) + 1]) - 90).min() < 20
+    _, P, _ = world_positions_float64(text)
+    idx = [SEGMENTS.index(n) for n in names]
+    np.testing.assert_allclose(P, (joint_positions(m) @ C_YUP.T)[:, idx], atol=1e-8)
+    root = bvhio.readAsHierarchy(str(path))
+    want = joint_positions(m) @ C_YUP.T
+    for f in (0, 11, 23):
+        root.loadPose(f, recursive=True)
+        for j, _, _ in root.layout():
+            ref = want[f, SEGMENTS.index(j.Name)]
+            assert np.abs(np.array(j.PositionWorld) - ref).max() <= 1e-6 + 8 * EPS32 * np.abs(ref).max()

@@ -4,10 +4,13 @@ Skeleton. One BVH joint per segment, named as the segment, in the tree ``walker.
 A segment's joint is its anchor point: p_k = centers[k] + rotations[k] @ anchors[k] in {W}. The BVH frame of
 joint k is the segment's ellipsoid frame (``rotations[k]``), so an OFFSET is the constant position of a joint
 in its parent's ellipsoid frame, and a joint's rotation channels hold the relative rotation
-parent^-1 · child, as intrinsic Euler angles in the order written on its CHANNELS line (default ZXY:
-R = Rz(a) · Rx(b) · Ry(c), the angles in the order of the channels). The root has three position channels
-(Xposition Yposition Zposition, absolute) and its rotation relative to the file axes. Leaf segments end in
-an End Site at the far side of the ellipsoid (the anchor mirrored through the centre).
+parent^-1 · child as intrinsic Euler angles in the order written on its CHANNELS line (e.g. ZXY:
+R = Rz(a) · Rx(b) · Ry(c), the angles in the order of the channels). With ``euler_order="auto"`` (default)
+each joint gets the order whose middle angle stays farthest from +-90 deg (gimbal lock) over the motion, ZXY
+on ties: the model's segment frames put the thighs, upper arms and hands exactly at the ZXY lock when
+standing. The root has three position channels (Xposition Yposition Zposition, absolute) and its rotation
+relative to the file axes. Leaf segments end in an End Site at the far side of the ellipsoid (the anchor
+mirrored through the centre).
 
 Axes. ``up="y"`` (default) writes Y-up coordinates, as most BVH tools assume: file (x, y, z) =
 {W} (x, z, -y), and every frame is relabelled the same way (R_file = C · R · C^T). Blender's importer with
@@ -176,15 +179,16 @@ def _frame_time(times: np.ndarray, frame_time_s: float | None) -> float:
     return mean
 
 
+#: Candidates for ``euler_order="auto"``, most conventional first (ties go to the earlier one).
+_AUTO_PREFERENCE = ("ZXY", "ZYX", "YXZ", "YZX", "XYZ", "XZY")
+
+
 def _pick_orders(E: np.ndarray) -> list[str]:
     """Per joint, the Euler order whose middle angle stays farthest from gimbal lock over all frames."""
     best = []
     for k in range(E.shape[1]):
-        margins = []
-        for order in EULER_ORDERS:
-            mid = euler_from_matrices(E[:, k], order)[:, 1]
-            margins.append(np.min(np.cos(mid)))
-        best.append(EULER_ORDERS[int(np.argmax(margins))])
+        margins = [np.min(np.cos(euler_from_matrices(E[:, k], order)[:, 1])) for order in _AUTO_PREFERENCE]
+        best.append(_AUTO_PREFERENCE[int(np.argmax(np.round(margins, 6)))])
     return best
 
 
@@ -197,7 +201,7 @@ def _clean(x: np.ndarray) -> np.ndarray:
     return np.round(x, _DECIMALS) + 0.0
 
 
-def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str = "ZXY",
+def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto",
              parents: Sequence[int] | None = None, frame_time_s: float | None = None) -> str:
     """The BVH file contents for ``motion`` (conventions in the module docstring).
 
@@ -206,8 +210,8 @@ def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str
     motion : a Motion with ``anchors``.
     unit : ``"m"`` or ``"cm"``, the length unit of the file.
     up : ``"y"`` (Y-up file axes, Blender defaults Forward -Z / Up Y) or ``"z"`` ({W} axes).
-    euler_order : one of ``EULER_ORDERS`` for every joint, or ``"auto"``: per joint, the order farthest from
-        gimbal lock over the motion.
+    euler_order : ``"auto"`` (default): per joint, the order whose middle angle stays farthest from
+        +-90 deg (gimbal lock) over the motion, ZXY on ties; or one of ``EULER_ORDERS`` for every joint.
     parents : parent index per segment (-1 for the root); default ``walker.PARENTS``, which requires
         ``motion.segments == walker.SEGMENTS``.
     frame_time_s : seconds per frame; default the (uniform) spacing of ``motion.times``.
@@ -315,7 +319,7 @@ def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str
 
 
 def write_bvh(motion: Motion, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",
-              euler_order: str = "ZXY", parents: Sequence[int] | None = None,
+              euler_order: str = "auto", parents: Sequence[int] | None = None,
               frame_time_s: float | None = None) -> Path:
     """Write :func:`bvh_text` of ``motion`` to ``path`` atomically; returns the path.
 

@@ -186,7 +186,7 @@ class Motion:
         )
 
     def to_bvh(self, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",
-               euler_order: str = "ZXY", parents=None, frame_time_s: float | None = None) -> Path:
+               euler_order: str = "auto", parents=None, frame_time_s: float | None = None) -> Path:
         """Write the motion as a BVH file (Biovision hierarchy) that Blender imports.
 
         See :func:`walker.bvh.write_bvh` for the skeleton, channels, units and axis conventions.

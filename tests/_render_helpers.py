@@ -109,7 +109,7 @@ def model_walk(n_frames: int = 6, speed: float = 1.3) -> Motion:
                   meta={"synthetic": "HumanModel swing"})
 
 
-def test_walk() -> Motion:
+def short_walk() -> Motion:
     """A short real walk, ``walker.walk(HumanModel(), 1.3, steps=2, samples_per_step=4)``, when the gait
     planner is available; else :func:`model_walk`."""
     import walker

@@ -1,0 +1,144 @@
+"""The renderer-neutral frame description (issue 4 section 1) and the package's lazy imports."""
+
+import math
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from _render_helpers import short_walk
+from mitsuba_scenes.cameras import walk_direction
+from mitsuba_scenes.scene import DEFAULT_COLORS, FLOOR_COLOR, Camera, Floor, FrameScene, describe
+from walker import SEGMENTS
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return short_walk()
+
+
+def test_describe_copies_the_frame(walk):
+    f = walk.n_frames - 1
+    s = describe(walk, f, "side", 64, 48)
+    assert s.names == tuple(walk.segments) and s.n_shapes == 16
+    assert np.array_equal(s.centers, walk.centers[f]) and np.array_equal(s.rotations, walk.rotations[f])
+    assert np.array_equal(s.semi_axes, walk.frame_semi_axes(f))
+    assert (s.frame, s.time_s, s.view) == (f, float(walk.times[f]), "side")
+    assert (s.camera.width, s.camera.height) == (64, 48)
+    assert np.array_equal(s.light_position, s.camera.eye)
+    dist = np.linalg.norm(s.camera.eye - s.camera.target)
+    assert np.allclose(s.light_intensity, math.pi * dist ** 2)
+    for arr in (s.centers, s.semi_axes, s.rotations, s.colors, s.light_intensity):
+        assert arr.dtype == np.float64
+
+
+def test_ellipsoid_transform(walk):
+    """to_world = [R diag(a) | c] maps the unit sphere onto {p : |diag(1/a) R^T (p - c)| = 1}."""
+    s = describe(walk, 1, "45", 32, 24)
+    T = s.to_world()
+    u = np.random.default_rng(3).normal(size=(50, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    for k in range(s.n_shapes):
+        p = u @ T[k, :3, :3].T + T[k, :3, 3]
+        local = (p - s.centers[k]) @ s.rotations[k] / s.semi_axes[k]
+        assert np.allclose(np.linalg.norm(local, axis=1), 1.0, atol=1e-12)
+    assert np.array_equal(T[:, 3], np.tile([0, 0, 0, 1.0], (16, 1)))
+
+
+def test_colors_default_and_override(walk):
+    assert set(DEFAULT_COLORS) == set(SEGMENTS)
+    vals = np.array(list(DEFAULT_COLORS.values()))
+    assert np.all((vals > 0) & (vals < 1))
+    s = describe(walk, 0, "45", 16, 12)
+    assert np.array_equal(s.colors, np.array([DEFAULT_COLORS[n] for n in SEGMENTS]))
+    s = describe(walk, 0, "45", 16, 12, colors={"head": (0.9, 0.1, 0.2), "left_foot": 0.3})
+    assert np.allclose(s.colors[SEGMENTS.index("head")], [0.9, 0.1, 0.2])
+    assert np.allclose(s.colors[SEGMENTS.index("left_foot")], [0.3, 0.3, 0.3])
+    assert np.allclose(s.colors[SEGMENTS.index("chest")], DEFAULT_COLORS["chest"])
+    with pytest.raises(ValueError, match=r"colors has unknown segment names \['nose'\]"):
+        describe(walk, 0, "45", 16, 12, colors={"nose": (1, 0, 0)})
+    with pytest.raises(ValueError, match=r"colors\['head'\] must be an RGB triple .* \[0, 1\]"):
+        describe(walk, 0, "45", 16, 12, colors={"head": (1.5, 0, 0)})
+    with pytest.raises(ValueError, match=r"light_intensity must be an RGB triple"):
+        describe(walk, 0, "45", 16, 12, light_intensity=-1.0)
+
+
+def test_floor(walk):
+    s = describe(walk, 0, "45", 16, 12)
+    assert isinstance(s.floor, Floor) and s.floor.center[2] == 0.0
+    assert np.allclose(s.floor.color, FLOOR_COLOR)
+    origins = walk.body[:, :2, 3]
+    dist = np.linalg.norm(s.camera.eye - s.camera.target)
+    # the floor extends under the whole walk and well past the camera
+    assert np.all(np.abs(origins - s.floor.center[:2]) + 2 * dist < s.floor.half_size_m)
+    assert describe(walk, 0, "45", 16, 12, floor=False).floor is None
+    s = describe(walk, 0, "45", 16, 12, floor_half_size_m=3.0, floor_color=(0.2, 0.3, 0.4))
+    assert s.floor.half_size_m == 3.0 and np.allclose(s.floor.color, [0.2, 0.3, 0.4])
+    with pytest.raises(ValueError, match="floor=False"):
+        describe(walk, 0, "45", 16, 12, floor=False, floor_color=0.5)
+
+
+def test_frame_scene_pickles_small(walk):
+    s = describe(walk, 2, "45", 64, 48)
+    blob = pickle.dumps(s)
+    assert len(blob) < 10_000
+    t = pickle.loads(blob)
+    for name in ("centers", "semi_axes", "rotations", "colors", "light_position", "light_intensity"):
+        assert np.array_equal(getattr(t, name), getattr(s, name))
+    assert np.array_equal(t.camera.eye, s.camera.eye) and t.camera.fov_deg == s.camera.fov_deg
+    assert t.floor.half_size_m == s.floor.half_size_m
+
+
+def test_frame_scene_validation(walk):
+    s = describe(walk, 0, "45", 16, 12)
+    base = dict(names=s.names, centers=s.centers, semi_axes=s.semi_axes, rotations=s.rotations, colors=s.colors,
+                camera=s.camera, light_position=s.light_position, light_intensity=s.light_intensity)
+    for field, value, match in [
+        ("centers", s.centers[:3], r"centers must have shape \(16, 3\)"),
+        ("semi_axes", -s.semi_axes, r"semi_axes must be > 0"),
+        ("rotations", s.rotations[..., :2], r"rotations must have shape"),
+        ("colors", s.colors + 1.0, r"colors must be linear RGB albedos in \[0, 1\]"),
+        ("camera", "45", r"camera must be a Camera"),
+        ("names", ("a", "a"), r"names must be a non-empty tuple of distinct"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            FrameScene(**{**base, field: value})
+    with pytest.raises(ValueError, match=r"center must lie on the floor z = 0"):
+        Floor(1.0, (0, 0, 0.1), (0.5, 0.5, 0.5))
+
+
+def test_camera_is_frozen():
+    cam = Camera((1, 0, 0), (0, 0, 0), (0, 0, 1), 40, 8, 8)
+    with pytest.raises(AttributeError):
+        cam.fov_deg = 30
+
+
+def test_walk_direction_of_a_real_walk(walk):
+    d = walk_direction(walk)
+    assert d[2] == 0.0 and np.isclose(np.linalg.norm(d), 1.0)
+    assert d @ (walk.body[-1, :3, 3] - walk.body[0, :3, 3]) > 0
+
+
+def test_imports_stay_free_of_mitsuba():
+    """`import walker` and `import mitsuba_scenes` (and its NumPy parts) must not import mitsuba."""
+    code = (
+        "import sys\n"
+        "import walker, mitsuba_scenes\n"
+        "assert 'mitsuba' not in sys.modules and 'drjit' not in sys.modules, 'package import'\n"
+        "mitsuba_scenes.describe, mitsuba_scenes.Camera, mitsuba_scenes.FrameScene, mitsuba_scenes.reference\n"
+        "import mitsuba_scenes.cameras\n"
+        "assert 'mitsuba' not in sys.modules and 'drjit' not in sys.modules, 'lazy names'\n"
+        "mitsuba_scenes.scene_dict\n"
+        "assert 'mitsuba' not in sys.modules, 'scene_dict attribute'\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=_repo_root())
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def _repo_root():
+    import pathlib
+
+    return str(pathlib.Path(__file__).resolve().parents[1])

@@ -9,8 +9,10 @@ from .dh import ChainTrack, DHChain
 from .dual_elbow import DualElbowChain, dual_elbow
 from .elbow import ElbowChain, elbow
 from .body import HumanModel
+from . import bvh, plot
 
 __all__ = ["Motion", "SEGMENTS", "PARENTS", "JOINT_GROUPS"]
 __all__ += ["elbow", "dual_elbow", "ElbowChain", "DualElbowChain", "DHChain", "ChainTrack"]
 __all__ += ["HumanModel"]
+__all__ += ["bvh", "plot"]
 __version__ = "0.1.0"

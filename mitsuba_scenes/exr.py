@@ -17,7 +17,12 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-__all__ = ["EXRImage", "write_exr", "read_exr", "camera_attributes", "check_writable_target", "atomic_write"]
+__all__ = ["EXRImage", "COMPRESSIONS", "write_exr", "read_exr", "camera_attributes", "check_writable_target",
+           "check_compression", "atomic_write"]
+
+#: EXR compressions accepted by ``write_exr`` (lossless ones only). ZIP is the default and readable
+#: everywhere; ZSTD (OpenEXR >= 3.4) writes ~3x faster and smaller (bench/render.py).
+COMPRESSIONS: tuple[str, ...] = ("zip", "zips", "zstd", "piz", "rle", "none")
 
 #: Attribute names written by ``write_exr`` and never overridden by ``attributes``.
 _RESERVED = ("channels", "compression", "dataWindow", "displayWindow", "lineOrder", "pixelAspectRatio",
@@ -71,6 +76,19 @@ def check_writable_target(path, overwrite: bool) -> Path:
     return path
 
 
+def check_compression(compression: str) -> str:
+    """``compression`` if it is one of ``COMPRESSIONS``; ValueError otherwise."""
+    if compression not in COMPRESSIONS:
+        raise ValueError(f"compression must be one of {', '.join(repr(c) for c in COMPRESSIONS)}, "
+                         f"got {compression!r}")
+    return compression
+
+
+def _compression_flag(OpenEXR, compression: str):
+    name = "NO_COMPRESSION" if compression == "none" else f"{compression.upper()}_COMPRESSION"
+    return getattr(OpenEXR, name)
+
+
 def _contiguous(arr, dtype, shape_tail: tuple[int, ...], name: str, hw: tuple[int, int] | None):
     a = np.asarray(arr)
     if a.ndim != 2 + len(shape_tail) or a.shape[2:] != shape_tail:
@@ -90,7 +108,7 @@ def _contiguous(arr, dtype, shape_tail: tuple[int, ...], name: str, hw: tuple[in
 
 
 def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str, object] | None = None,
-              overwrite: bool = False) -> Path:
+              overwrite: bool = False, compression: str = "zip") -> Path:
     """Write one frame to an EXR file atomically (temporary file in the same folder, then ``os.replace``).
 
     Parameters
@@ -102,6 +120,7 @@ def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str
     attributes : extra header attributes (int, float, str, float64 3-vectors...); structural names such as
         'channels' or 'compression' are refused.
     overwrite : replace an existing file; otherwise FileExistsError.
+    compression : one of ``COMPRESSIONS`` (lossless), default "zip".
 
     Returns
     -------
@@ -114,6 +133,7 @@ def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str
     """
     import OpenEXR
 
+    check_compression(compression)
     path = check_writable_target(path, overwrite)
     rgb = _contiguous(rgb, np.float32, (3,), "rgb", None)
     hw = rgb.shape[:2]
@@ -122,7 +142,7 @@ def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str
         channels["Z"] = _contiguous(depth, np.float32, (), "depth", hw)
     if segment_id is not None:
         channels["segment_id"] = _contiguous(segment_id, np.uint32, (), "segment_id", hw)
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    header = {"compression": _compression_flag(OpenEXR, compression), "type": OpenEXR.scanlineimage}
     for key, value in (attributes or {}).items():
         if key in _RESERVED:
             raise ValueError(f"attributes must not set the structural EXR attribute {key!r} "

@@ -20,7 +20,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._validation import as_float_array, check_shape, check_transform
+from ._validation import as_float_array, check_range, check_shape, check_transform
 
 __all__ = [
     "TWO_PI", "LIMIT_TOL_RAD", "wrap_angle", "link_transforms", "fk_dh", "fk_all_dh", "jacobian_dh",
@@ -30,6 +30,9 @@ __all__ = [
 TWO_PI = 2.0 * np.pi
 #: Tolerance (radians) used when testing joint values against limit windows.
 LIMIT_TOL_RAD = 1e-12
+
+#: Poses per block in ``ik`` (the solver is memory-bound; blocks of a few thousand stay in cache).
+IK_CHUNK = 8192
 
 _FULL = np.array([[-np.pi, np.pi]] * 6)
 
@@ -152,8 +155,9 @@ class ChainTrack:
     ----------
     q : (N, 6) joint values, radians, one row per pose of the path (row 0 is ``q0``).
     qdot : (N, 6) commanded joint rates, rad/s (row k moves from q[k] to q[k+1]; the last row is zero).
-    damping : (N, 2) damping factors (position block, orientation block) used at each step (0 = plain inverse).
-    sigma_min : (N, 2) smallest singular value of the two 3x3 blocks at each step.
+    damping : (N, 2) damping lambda (position block in m, orientation block) used at each step
+        (0 = exact inverse).
+    sigma_min : (N, 2) smallest singular value of the positional (m) and orientational 3x3 blocks.
     position_error_m : (N,) distance between the tracked and the desired tool-frame origin, metres.
     orientation_error_rad : (N,) rotation angle between the tracked and the desired tool frame, radians.
     dt : time step, seconds.
@@ -237,6 +241,18 @@ class DHChain:
         return jacobian_dh(self.dh, check_shape(q, (6,), "q"))
 
     def ik(self, T) -> np.ndarray:
+        """All eight closed-form IK branches (..., 8, 6) of tool poses T (..., 4, 4); see the subclass."""
+        T = check_shape(T, (4, 4), "T", finite=False)
+        batch = T.shape[:-2]
+        flat = T.reshape(-1, 4, 4)
+        out = np.empty((flat.shape[0], 8, 6), dtype=np.float64)
+        for s in range(0, flat.shape[0], IK_CHUNK):  # chunks of poses keep the temporaries in cache
+            block = check_transform(flat[s:s + IK_CHUNK], "T")
+            self._ik_kernel(block, out[s:s + IK_CHUNK])
+        return out.reshape(batch + (8, 6))
+
+    def _ik_kernel(self, T: np.ndarray, out: np.ndarray) -> None:
+        """Write the branches of validated poses T (n, 4, 4) into out (n, 8, 6)."""
         raise NotImplementedError
 
     def singularity_measures(self, q) -> np.ndarray:
@@ -348,6 +364,101 @@ class DHChain:
         step = np.where(ok[..., None], wrap_angle(raw - ref), 0.0)
         return qp[:, None, :] + np.cumsum(step, axis=1)
 
+    # ---- singularity-robust rate control ---------------------------------------------------------------
+    #: Joints (indices) of the positional and the orientational 3x3 block; set by subclasses.
+    position_joints: ClassVar[tuple[int, int, int]] = (0, 1, 2)
+    orientation_joints: ClassVar[tuple[int, int, int]] = (3, 4, 5)
+
+    def _task_point(self, F: np.ndarray):
+        """The decoupled task point of frames F (7, 4, 4) and its 3x3 Jacobian on ``position_joints``."""
+        raise NotImplementedError
+
+    def _task_point_desired(self, T: np.ndarray) -> np.ndarray:
+        """The decoupled task point (..., 3) of tool poses T (..., 4, 4)."""
+        raise NotImplementedError
+
+    def track(self, T_path, q0, *, dt: float = 0.01, gain: float = 20.0,
+              sigma_eps: tuple[float, float] = (0.04, 0.10),
+              damping_max: tuple[float, float] = (0.04, 0.10), damped: bool = True) -> ChainTrack:
+        """Follow a tool-pose path by singularity-robust resolved-motion-rate control (CLIK), decoupled.
+
+        The decoupled form of Emiris & Tourassis ("Singularity-robust decoupled control of dual-elbow
+        manipulators", paper ref. [24]; Section 4.2): a positional 3x3 block moves the decoupled point
+        (elbow: the wrist centre H in the base frame with q1..q3; dual-elbow: the hip centre B seen from the
+        tool frame, which depends on q4..q6 only), then an orientational 3x3 block solves the remaining
+        three rates for the tool angular velocity. Each block is inverted by damped least squares
+        J^T (J J^T + lambda^2 I)^-1 with the variable damping of Nakamura-Hanafusa / Chiaverini:
+        lambda^2 = (1 - (sigma_min / eps)^2) lambda_max^2 when the smallest singular value sigma_min < eps,
+        and 0 (the exact inverse) otherwise. Commanded velocity = path feed-forward (finite difference)
+        + ``gain`` x pose error (closed-loop IK), integrated with explicit Euler steps of ``dt``.
+
+        Parameters
+        ----------
+        T_path : array-like, shape (N, 4, 4), N >= 2: desired tool poses in the base frame, one per step.
+        q0 : array-like, shape (6,): initial joint values, radians.
+        dt : step, seconds (> 0).
+        gain : error feedback, 1/s; gain * dt must be in (0, 1].
+        sigma_eps : (position m, orientation 1) thresholds on sigma_min below which damping starts.
+        damping_max : (position m, orientation 1) lambda at sigma_min = 0.
+        damped : False for the plain (undamped) inverse of both blocks, for comparison.
+
+        Returns
+        -------
+        ChainTrack (frozen): q, qdot, damping, sigma_min, position_error_m, orientation_error_rad, dt.
+
+        Raises
+        ------
+        ValueError naming ``T_path``, ``q0``, ``dt``, ``gain``, ``sigma_eps`` or ``damping_max``.
+        """
+        T_path = check_transform(T_path, "T_path")
+        if T_path.ndim != 3 or T_path.shape[0] < 2:
+            raise ValueError(f"T_path must have shape (N, 4, 4) with N >= 2, got {T_path.shape}")
+        q = check_shape(q0, (6,), "q0").copy()
+        if q.shape != (6,):
+            raise ValueError(f"q0 must have shape (6,), got {q.shape}")
+        dt = check_range(dt, 0.0, np.inf, "dt", unit="s", lo_open=True, hi_open=True)
+        gain = check_range(gain, 0.0, 1.0 / dt, "gain", unit="1/s (gain * dt <= 1)")
+        eps = [check_range(e, 0.0, np.inf, "sigma_eps", lo_open=True, hi_open=True) for e in _pair(sigma_eps, "sigma_eps")]
+        lmax = [check_range(e, 0.0, np.inf, "damping_max", hi_open=True) for e in _pair(damping_max, "damping_max")]
+        N = T_path.shape[0]
+        dh = self.dh
+        pj, oj = list(self.position_joints), list(self.orientation_joints)
+        x_d = self._task_point_desired(T_path)                       # (N, 3)
+        R_d = T_path[:, :3, :3]
+        v_ff = np.zeros((N, 3))
+        w_ff = np.zeros((N, 3))
+        v_ff[:-1] = np.diff(x_d, axis=0) / dt
+        w_ff[:-1] = rotation_vector(R_d[1:] @ np.swapaxes(R_d[:-1], -1, -2)) / dt
+
+        qs = np.empty((N, 6))
+        qdot = np.zeros((N, 6))
+        lam = np.zeros((N, 2))
+        smin = np.zeros((N, 2))
+        e_p = np.empty(N)
+        e_o = np.empty(N)
+        for k in range(N):  # a rate controller is sequential in time
+            qs[k] = q
+            F = fk_all_dh(dh, q)
+            T = F[6]
+            x, Jp = self._task_point(F)
+            rot_err = rotation_vector(R_d[k] @ T[:3, :3].T)
+            e_p[k] = np.linalg.norm(T_path[k, :3, 3] - T[:3, 3])
+            e_o[k] = np.linalg.norm(rot_err)
+            Z = F[:6, :3, 2].T                                       # joint axes z0..z5 as columns
+            smin[k, 0] = np.linalg.svd(Jp, compute_uv=False)[-1]
+            smin[k, 1] = np.linalg.svd(Z[:, oj], compute_uv=False)[-1]
+            if k == N - 1:
+                break
+            v = v_ff[k] + gain * (x_d[k] - x)
+            qd_p, lam[k, 0], _ = _dls(Jp, v, eps[0], lmax[0], damped)
+            w = w_ff[k] + gain * rot_err - Z[:, pj] @ qd_p
+            qd_o, lam[k, 1], _ = _dls(Z[:, oj], w, eps[1], lmax[1], damped)
+            qdot[k, pj] = qd_p
+            qdot[k, oj] = qd_o
+            q = q + dt * qdot[k]
+        return ChainTrack(q=qs, qdot=qdot, damping=lam, sigma_min=smin, position_error_m=e_p,
+                          orientation_error_rad=e_o, dt=dt)
+
     # ---- printing ---------------------------------------------------------------------------------
     def __str__(self) -> str:
         dh = self.dh
@@ -443,42 +554,43 @@ REACH_TOL = 1e-12
 ALIGNED_TOL = 1e-12
 
 
-def rot_zpz(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rz(a) . Rx(-pi/2) . Rz(b) for broadcast arrays a, b; shape (..., 3, 3)."""
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    ca, sa, cb, sb = np.broadcast_arrays(ca, sa, cb, sb)
-    R = np.empty(ca.shape + (3, 3))
-    R[..., 0, 0] = cb * ca
-    R[..., 1, 0] = cb * sa
-    R[..., 2, 0] = -sb
-    R[..., 0, 1] = -sb * ca
-    R[..., 1, 1] = -sb * sa
-    R[..., 2, 1] = -cb
-    R[..., 0, 2] = -sa
-    R[..., 1, 2] = ca
-    R[..., 2, 2] = 0.0
-    return R
+def wrap_near(x: np.ndarray) -> np.ndarray:
+    """``wrap_angle`` for x in (-3 pi, 3 pi] (sums of two wrapped angles); cheaper than np.mod."""
+    return np.where(x > np.pi, x - TWO_PI, np.where(x <= -np.pi, x + TWO_PI, x))
 
 
-def decompose_zpzpz(M: np.ndarray):
-    """Angles (a, b, c) with M = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2) Rz(c); both solutions.
+def flip_pi(x: np.ndarray) -> np.ndarray:
+    """x + pi wrapped to (-pi, pi], for x in (-pi, pi]."""
+    return np.where(x > 0.0, x - np.pi, x + np.pi)
 
-    M is (..., 3, 3). Returns three (..., 2) arrays: index 0 has sin b >= 0, index 1 is the flip
-    (a + pi, -b, c + pi). Where sin b ~ 0 (outer axes aligned, only a -+ c is determined) a = 0 is the
-    convention for index 0. Third column of M = (-cos a sin b, -sin a sin b, -cos b); c is then taken from
-    the residual rotation so that the product reproduces M to rounding.
+
+def decompose_zpzpz(m00, m10, m20, m02, m12, m22):
+    """Angles (a, b, c) with M = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2) Rz(c), the solution with sin b >= 0.
+
+    Takes the first and third columns of M (broadcast arrays). The other solution is the flip
+    (a + pi, -b, c + pi). Third column of M = (-cos a sin b, -sin a sin b, -cos b). Where sin b ~ 0 (outer
+    axes aligned; only a -+ c is determined) a = 0 by convention. c comes from the residual rotation
+    X(a, b)^T M = Rz(c), so the product reproduces M to rounding even when sin b is small.
     """
-    m02, m12, m22 = M[..., 0, 2], M[..., 1, 2], M[..., 2, 2]
     n = np.hypot(m02, m12)
     b = np.arctan2(n, -m22)
-    a = np.where(n > ALIGNED_TOL, np.arctan2(-m12, -m02), 0.0)
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    # X = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2): col0 = (ca cb, sa cb, -sb), col1 = (sa, -ca, 0); Rz(c) = X^T M.
-    m0 = M[..., :, 0]
-    n00 = ca * cb * m0[..., 0] + sa * cb * m0[..., 1] - sb * m0[..., 2]
-    n10 = sa * m0[..., 0] - ca * m0[..., 1]
-    c = np.arctan2(n10, n00)
-    return (np.stack([a, a + np.pi], axis=-1), np.stack([b, -b], axis=-1), np.stack([c, c + np.pi], axis=-1))
+    big = n > ALIGNED_TOL
+    safe = np.where(big, n, 1.0)
+    ca = np.where(big, -m02 / safe, 1.0)
+    sa = np.where(big, -m12 / safe, 0.0)
+    a = np.arctan2(sa, ca)
+    cb, sb = -m22, n
+    # X = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2): col0 = (ca cb, sa cb, -sb), col1 = (sa, -ca, 0).
+    n00 = cb * (ca * m00 + sa * m10) - sb * m20
+    n10 = sa * m00 - ca * m10
+    return a, b, np.arctan2(n10, n00)
+
+
+def assemble_branches(cols, out: np.ndarray) -> None:
+    """Write six joint arrays, each broadcastable to (n, 2, 2, 2), into out (n, 8, 6), branch 4 s + 2 e + w."""
+    view = out.reshape(out.shape[0], 2, 2, 2, 6)
+    for k, c in enumerate(cols):
+        view[..., k] = c
 
 
 def elbow_angle(dist2: np.ndarray, L1: float, L2: float):
@@ -489,3 +601,35 @@ def elbow_angle(dist2: np.ndarray, L1: float, L2: float):
     c = (dist2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
     c = np.where(np.abs(c) <= 1.0 + REACH_TOL, np.clip(c, -1.0, 1.0), np.nan)
     return c, np.sqrt(1.0 - c * c)
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) (axis times angle, radians) of rotation matrices R (..., 3, 3).
+
+    Accurate for angles well below pi (used for small tracking errors and per-step rotations).
+    """
+    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                        R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    s = np.linalg.norm(v, axis=-1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    ang = np.arctan2(s, c)
+    scale = np.where(s > 1e-12, ang / np.where(s > 1e-12, s, 1.0), 1.0)
+    return v * scale[..., None]
+
+
+def _pair(x, name: str):
+    try:
+        a, b = x
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a pair (position, orientation), got {x!r}") from exc
+    return a, b
+
+
+def _dls(J: np.ndarray, v: np.ndarray, eps: float, lam_max: float, damped: bool):
+    """Damped least-squares solution of J x = v with variable damping; returns (x, lambda, sigma_min)."""
+    U, S, Vt = np.linalg.svd(J)
+    smin = S[-1]
+    lam2 = (1.0 - (smin / eps) ** 2) * lam_max ** 2 if (damped and smin < eps) else 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = Vt.T @ ((S / (S * S + lam2)) * (U.T @ v))
+    return x, np.sqrt(lam2), smin

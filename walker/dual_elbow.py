@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_shape, check_transform
-from .dh import DHChain, decompose_zpzpz, elbow_angle, rot_zpz, wrap_angle
+from ._validation import check_shape
+from .dh import DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
 
 __all__ = ["DualElbowChain", "dual_elbow"]
 
@@ -71,33 +71,64 @@ class DualElbowChain(DHChain):
         ------
         ValueError naming ``T`` for a wrong shape, NaN/inf or a non-rigid transform.
         """
-        T = check_transform(T, "T")
+        return super().ik(T)
+
+    def _ik_kernel(self, T: np.ndarray, out: np.ndarray) -> None:
+        """``ik`` on validated (n, 4, 4) poses, written into out (n, 8, 6)."""
         L1, L2, L3 = self.L1, self.L2, self.L3
         R = T[..., :3, :3]
-        p = T[..., :3, 3]
-        b = -np.einsum("...ji,...j->...i", R, p)
+        b = -np.einsum("...ji,...j->...i", R, T[..., :3, 3])           # hip centre B in frame 6
         bx, by, v = b[..., 0], b[..., 1], b[..., 2] + L3
         nxy = np.hypot(bx, by)
-        sg = np.where(bx >= 0.0, 1.0, -1.0)
-        q6a = np.arctan2(-sg * by, sg * bx)
-        q6 = np.stack([q6a, q6a + np.pi], axis=-1)                   # (..., w)
-        u = np.stack([sg * nxy, -sg * nxy], axis=-1)
         c4, s4 = elbow_angle(nxy * nxy + v * v, L1, L2)
-        s4e = np.stack([s4, -s4], axis=-1)                           # (..., e)
-        q4 = np.arctan2(s4e, c4[..., None])
-        X = -L1 * c4 - L2
-        q5 = (np.arctan2(L1 * s4e, X[..., None])[..., :, None]
-              - np.arctan2(v[..., None], u)[..., None, :])            # (..., e, w)
-        R36 = rot_zpz(q4[..., :, None] + q5, q6[..., None, :])         # (..., e, w, 3, 3)
-        M = R[..., None, None, :, :] @ np.swapaxes(R36, -1, -2)
-        q1, q2, q3 = decompose_zpzpz(M)                              # (..., e, w, s)
-        shp = q1.shape
-        out = np.stack([q1, q2, q3,
-                        np.broadcast_to(q4[..., :, None, None], shp),
-                        np.broadcast_to(q5[..., None], shp),
-                        np.broadcast_to(q6[..., None, :, None], shp)], axis=-1)
-        out = np.moveaxis(out, -2, -4)                               # (..., s, e, w, 6)
-        return wrap_angle(out.reshape(out.shape[:-4] + (8, 6)))
+        nan0 = 0.0 * c4                                              # NaN where out of reach, else 0
+        sg = np.where(bx >= 0.0, 1.0, -1.0)
+        q6a = np.arctan2(-sg * by, sg * bx) + nan0                   # cos q6 >= 0
+        c6, s6 = np.cos(q6a), np.sin(q6a)
+        sign = np.array([1.0, -1.0])                                 # e = 0, 1 and w = 0, 1
+        u = sign * (sg * nxy)[..., None]                             # (..., w): x5 coordinate of B
+        q4a = np.arctan2(s4, c4)
+        q4 = np.stack([q4a, wrap_near(-q4a)], axis=-1)               # (..., e)
+        q6 = np.stack([q6a, flip_pi(q6a)], axis=-1)                  # (..., w)
+        gam = np.arctan2(sign * (L1 * s4)[..., None], (-L1 * c4 - L2)[..., None])      # (..., e)
+        q5 = wrap_near(gam[..., :, None] - np.arctan2(v[..., None], u)[..., None, :])  # (..., e, w)
+        psi = q4[..., :, None] + q5
+        cp, sp = np.cos(psi), np.sin(psi)
+        # M = R R36^T with R36 = Rz(q4 + q5) Rx(-pi/2) Rz(q6); its first and third columns are
+        # M[:, 0] = cp g - sp R[:, 2] and M[:, 2] = k, with g = c6 R[:, 0] - s6 R[:, 1] and
+        # k = -s6 R[:, 0] - c6 R[:, 1]; g and k change sign with the flip w.
+        Rc0, Rc1, Rc2 = R[..., :, 0], R[..., :, 1], R[..., :, 2]
+        g = c6[..., None] * Rc0 - s6[..., None] * Rc1
+        k = -s6[..., None] * Rc0 - c6[..., None] * Rc1
+        sw = sign                                                    # (w,)
+        m00 = cp * (sw * g[..., 0, None, None]) - sp * Rc2[..., 0, None, None]
+        m10 = cp * (sw * g[..., 1, None, None]) - sp * Rc2[..., 1, None, None]
+        m20 = cp * (sw * g[..., 2, None, None]) - sp * Rc2[..., 2, None, None]
+        m02 = sw * k[..., 0, None, None]
+        m12 = sw * k[..., 1, None, None]
+        m22 = sw * k[..., 2, None, None]
+        q1, q2, q3 = decompose_zpzpz(m00, m10, m20, m02, m12, m22)   # (..., e, w), sin q2 >= 0
+        q1 = q1 + nan0[..., None, None]
+        assemble_branches((
+            np.stack([q1, flip_pi(q1)], axis=-3),
+            np.stack([q2, wrap_near(-q2)], axis=-3),
+            np.stack([q3, flip_pi(q3)], axis=-3),
+            q4[..., None, :, None], q5[..., None, :, :], q6[..., None, None, :],
+        ), out)
+
+    position_joints = (3, 4, 5)
+    orientation_joints = (0, 1, 2)
+
+    def _task_point(self, F):
+        # hip centre B (the base origin) in the tool frame, b = -R^T p, and its Jacobian on q4..q6:
+        # moving joint i at unit rate moves b by R^T (z_{i-1} x o_{i-1}) (B is the base origin).
+        R = F[6, :3, :3]
+        b = -R.T @ F[6, :3, 3]
+        J = R.T @ np.cross(F[3:6, :3, 2], F[3:6, :3, 3]).T
+        return b, J
+
+    def _task_point_desired(self, T):
+        return -np.einsum("...ji,...j->...i", T[..., :3, :3], T[..., :3, 3])
 
     def singularity_measures(self, q) -> np.ndarray:
         """(..., 3) measures that vanish on the three singularities of Section 2.2.

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_shape, check_transform
-from .dh import DHChain, decompose_zpzpz, elbow_angle, rot_zpz, wrap_angle
+from ._validation import check_shape
+from .dh import DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
 
 __all__ = ["ElbowChain", "elbow"]
 
@@ -70,28 +70,60 @@ class ElbowChain(DHChain):
         ------
         ValueError naming ``T`` for a wrong shape, NaN/inf or a non-rigid transform.
         """
-        T = check_transform(T, "T")
+        return super().ik(T)
+
+    def _ik_kernel(self, T: np.ndarray, out: np.ndarray) -> None:
+        """``ik`` on validated (n, 4, 4) poses, written into out (n, 8, 6)."""
         L1, L2, L3 = self.L1, self.L2, self.L3
-        H = T[..., :3, 3] - L3 * T[..., :3, 2]
+        R = T[..., :3, :3]
+        H = T[..., :3, 3] - L3 * R[..., :, 2]                       # wrist centre, base frame
         hx, hy, hz = H[..., 0], H[..., 1], H[..., 2]
-        q1a = np.arctan2(hy, hx)
         rxy = np.hypot(hx, hy)
-        q1 = np.stack([q1a, q1a + np.pi], axis=-1)                   # (..., s)
-        rho = np.stack([rxy, -rxy], axis=-1)                         # H . x1
-        h = -hz                                                      # H . y1
         c3, s3 = elbow_angle(rxy * rxy + hz * hz, L1, L2)
-        s3e = np.stack([s3, -s3], axis=-1)                           # (..., e)
-        q3 = np.arctan2(s3e, c3[..., None])
-        q2 = (np.arctan2(h[..., None], rho)[..., :, None]
-              - np.arctan2(L2 * s3e, L1 + L2 * c3[..., None])[..., None, :])   # (..., s, e)
-        R03 = rot_zpz(q1[..., :, None], q2 + q3[..., None, :])          # (..., s, e, 3, 3)
-        M = np.swapaxes(R03, -1, -2) @ T[..., None, None, :3, :3]
-        q4, q5, q6 = decompose_zpzpz(M)                              # (..., s, e, w)
-        shp = q4.shape
-        out = np.stack([np.broadcast_to(q1[..., :, None, None], shp),
-                        np.broadcast_to(q2[..., None], shp),
-                        np.broadcast_to(q3[..., None, :, None], shp), q4, q5, q6], axis=-1)
-        return wrap_angle(out.reshape(out.shape[:-4] + (8, 6)))
+        nan0 = 0.0 * c3                                              # NaN where out of reach, else 0
+        q1a = np.arctan2(hy, hx) + nan0
+        c1, s1 = np.cos(q1a), np.sin(q1a)
+        q3a = np.arctan2(s3, c3)
+        beta = np.arctan2(L2 * s3, L1 + L2 * c3)
+        sign = np.array([1.0, -1.0])                                 # s = 0, 1 (H . x1 = +-rxy) and e = 0, 1
+        alpha = np.arctan2(-hz[..., None], sign * rxy[..., None])    # (..., s)
+        q1 = np.stack([q1a, flip_pi(q1a)], axis=-1)                  # (..., s)
+        q3 = np.stack([q3a, wrap_near(-q3a)], axis=-1)               # (..., e)
+        q2 = wrap_near(alpha[..., :, None] - sign * beta[..., None, None])   # (..., s, e)
+        phi = q2 + q3[..., None, :]
+        cp, sp = np.cos(phi), np.sin(phi)
+        # M = R03^T R with R03 = Rz(q1) Rx(-pi/2) Rz(q2 + q3); rows of M: x3.R, y3.R, z3.R where
+        # x3 = cp x1 - sp(-z0)... written with u = c1 R0 + s1 R1, w = -s1 R0 + c1 R1 (R_i = row i of R).
+        R0, R1, R2 = R[..., 0, :], R[..., 1, :], R[..., 2, :]
+        u = c1[..., None] * R0 + s1[..., None] * R1
+        w = c1[..., None] * R1 - s1[..., None] * R0
+        su = sign[:, None]                                           # (s, 1): u, w change sign with s
+        m02 = cp * (su * u[..., 2, None, None]) - sp * R2[..., 2, None, None]
+        m12 = -sp * (su * u[..., 2, None, None]) - cp * R2[..., 2, None, None]
+        m22 = su * w[..., 2, None, None]
+        m00 = cp * (su * u[..., 0, None, None]) - sp * R2[..., 0, None, None]
+        m10 = -sp * (su * u[..., 0, None, None]) - cp * R2[..., 0, None, None]
+        m20 = su * w[..., 0, None, None]
+        q4, q5, q6 = decompose_zpzpz(m00, m10, m20, m02, m12, m22)   # (..., s, e), sin q5 >= 0
+        q4 = q4 + nan0[..., None, None]
+        assemble_branches((
+            q1[..., :, None, None], q2[..., None], q3[..., None, :, None],
+            np.stack([q4, flip_pi(q4)], axis=-1),
+            np.stack([q5, wrap_near(-q5)], axis=-1),
+            np.stack([q6, flip_pi(q6)], axis=-1),
+        ), out)
+
+    position_joints = (0, 1, 2)
+    orientation_joints = (3, 4, 5)
+
+    def _task_point(self, F):
+        # wrist centre H (origin of frame 3) and its Jacobian on q1..q3: z_{i-1} x (H - o_{i-1})
+        H = F[3, :3, 3]
+        J = np.cross(F[:3, :3, 2], H - F[:3, :3, 3]).T
+        return H, J
+
+    def _task_point_desired(self, T):
+        return T[..., :3, 3] - self.L3 * T[..., :3, 2]
 
     def singularity_measures(self, q) -> np.ndarray:
         """(..., 3) measures that vanish on the three singularities of Section 2.1.

@@ -10,6 +10,8 @@ from __future__ import annotations
 import bvhio
 import numpy as np
 import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
 
 from test_motion_io import make_synthetic_motion, rodrigues
 from walker import PARENTS, SEGMENTS, Motion
@@ -58,6 +60,18 @@ def test_gimbal_lock_is_handled(order, mid):
     assert np.all(np.isfinite(back))
     np.testing.assert_allclose(back[:, 2], 0.0, atol=1e-12)
     np.testing.assert_allclose(matrices_from_euler(back, order), R, atol=1e-12)
+
+
+@given(order=st.sampled_from(EULER_ORDERS), first=st.floats(-np.pi, np.pi), last=st.floats(-np.pi, np.pi),
+       sign=st.sampled_from([-1.0, 1.0]), gap=st.floats(0.0, 1e-3))
+@example(order="ZXY", first=0.3, last=-1.2, sign=1.0, gap=1e-7)
+@example(order="XZY", first=-2.0, last=2.5, sign=-1.0, gap=1e-9)
+@example(order="YXZ", first=1.0, last=3.0, sign=1.0, gap=1e-13)
+def test_round_trip_near_gimbal_lock(order, first, last, sign, gap):
+    """Within 1e-3 rad of the lock, on both sides of the 1e-12 switch, the matrix is reproduced to 1e-12."""
+    R = matrices_from_euler([first, sign * (np.pi / 2 - gap), last], order)
+    back = euler_from_matrices(R, order)
+    np.testing.assert_allclose(matrices_from_euler(back, order), R, rtol=0, atol=1e-12)
 
 
 def test_euler_rejects_bad_input():

@@ -167,6 +167,11 @@ def test_failed_write_leaves_nothing(tmp_path):
     assert os.listdir(tmp_path) == []
 
 
+def test_missing_file_raises(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        Motion.load(tmp_path / "absent.npz")
+
+
 def test_missing_folder_raises(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
         make_synthetic_motion(n_frames=3).save(tmp_path / "nope" / "m.npz")

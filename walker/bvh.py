@@ -47,8 +47,8 @@ _AXES: dict[str, np.ndarray] = {
 #: A joint offset may vary over frames by this much (metres) before the skeleton is called non-rigid.
 RIGID_TOL_M = 1e-6
 _DECIMALS = 9
-#: Below this |cos(middle angle)| the decomposition is treated as gimbal-locked.
-_LOCK_EPS = 1e-7
+#: Below this |cos(middle angle)| the decomposition is treated as gimbal-locked (last angle set to 0).
+_LOCK_EPS = 1e-12
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 
 
@@ -98,8 +98,8 @@ def euler_from_matrices(R, order: str = "ZXY") -> np.ndarray:
     """Intrinsic Euler angles (inverse of :func:`matrices_from_euler`), radians, shape (..., 3).
 
     The middle angle is in [-pi/2, pi/2], the others in (-pi, pi]. At gimbal lock (middle angle at
-    +-pi/2, |cos| < 1e-7) the last angle is set to 0 and the first carries the whole remaining rotation,
-    so ``matrices_from_euler(euler_from_matrices(R))`` still equals R.
+    +-pi/2, |cos| < 1e-12) the last angle is set to 0 and the first carries the whole remaining rotation.
+    Near and at the lock ``matrices_from_euler(euler_from_matrices(R))`` still equals R to ~1e-12.
 
     Raises
     ------
@@ -111,16 +111,18 @@ def euler_from_matrices(R, order: str = "ZXY") -> np.ndarray:
     a, b, c = (_AXIS_INDEX[ax] for ax in order)
     # s = +1 for cyclic orders (XYZ, YZX, ZXY), -1 for the others.
     s = 1.0 if (b - a) % 3 == 1 else -1.0
-    cos_mid = np.hypot(R[..., a, a], R[..., a, b])
-    mid = np.arctan2(s * R[..., a, c], cos_mid)
+    mid = np.arctan2(s * R[..., a, c], np.hypot(R[..., a, a], R[..., a, b]))
     first = np.arctan2(-s * R[..., b, c], R[..., c, c])
-    last = np.arctan2(-s * R[..., a, b], R[..., a, a])
-    locked = cos_mid < _LOCK_EPS
+    # The last angle from the residual R_b(mid)^T R_a(first)^T R = R_c(last), not from its own two entries:
+    # near the lock `first` is ill-conditioned, and this way its error is absorbed, so the angles still
+    # reproduce R to rounding.
+    N = np.swapaxes(_axis_rotations(mid, b), -1, -2) @ np.swapaxes(_axis_rotations(first, a), -1, -2) @ R
+    last = np.arctan2(s * N[..., b, a], N[..., a, a])
+    locked = np.hypot(R[..., a, a], R[..., a, b]) < _LOCK_EPS
     if np.any(locked):
         # With last = 0: R @ R_b(mid)^T = R_a(first).
         M = R @ np.swapaxes(_axis_rotations(mid, b), -1, -2)
-        first_locked = np.arctan2(M[..., c, b] * s, M[..., b, b])
-        first = np.where(locked, first_locked, first)
+        first = np.where(locked, np.arctan2(s * M[..., c, b], M[..., b, b]), first)
         last = np.where(locked, 0.0, last)
     return np.stack([first, mid, last], axis=-1)
 

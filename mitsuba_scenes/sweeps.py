@@ -11,7 +11,7 @@ The walk keeps moving during every shot. Sweeps are written in Python or in a TO
     frames = 40
     track = true           # the camera follows the walker; false = fixed, framing the whole walk
     [[shots]]
-    kind = "orbit"         # azimuth from -> to (degrees from the walking direction toward the walker's left)
+    kind = "orbit"         # azimuth from -> to (degrees from the walking direction toward the walker's right)
     azimuth_from_deg = 45
     azimuth_to_deg = 90
     elevation_deg = 15
@@ -121,7 +121,8 @@ class OrbitShot:
     Attributes
     ----------
     azimuth_from_deg, azimuth_to_deg : degrees in [-360, 360] from the walking direction toward the walker's
-        left (0 = from ahead, 90 = from the left side, 180 = from behind).
+        right, as ``cameras.VIEWS`` (0 = from ahead, 90 = from the right side, as the "side" view, 180 = from
+        behind).
     elevation_deg : degrees in [-89, 89] above the horizontal through the target (half the figure height).
     distance_m : eye-target distance in metres, or None for the default framing (figure fills 60 % of the
         image height).

@@ -1,0 +1,117 @@
+"""Previews (mitsuba_scenes.preview): sRGB tone map values, PNG and animated GIF files of the right size."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from mitsuba_scenes.preview import to_srgb8, write_gif, write_png
+
+
+def _srgb_formula(x: float) -> int:
+    """IEC 61966-2-1 encoding of a linear value in [0, 1], to 8 bits."""
+    v = 12.92 * x if x <= 0.0031308 else 1.055 * x ** (1 / 2.4) - 0.055
+    return int(round(v * 255))
+
+
+@pytest.mark.parametrize("x", [0.0, 0.001, 0.0031308, 0.01, 0.05, 0.18, 0.214, 0.5, 0.73, 0.99, 1.0])
+def test_srgb_values_follow_the_standard(x):
+    assert to_srgb8(np.full((1, 1, 3), x))[0, 0, 0] == _srgb_formula(x)
+
+
+def test_srgb_known_anchor_values():
+    out = to_srgb8(np.array([[[0.0, 0.5, 1.0]]]))
+    assert out.tolist() == [[[0, 188, 255]]]  # 0.5 linear is 188/255 in sRGB
+
+
+def test_srgb_clips_and_handles_nan():
+    out = to_srgb8(np.array([[[-1.0, 7.0, np.nan], [np.inf, -np.inf, 0.0]]]))
+    assert out.dtype == np.uint8
+    assert out.tolist() == [[[0, 255, 0], [255, 0, 0]]]
+
+
+def test_srgb_is_monotonic_and_exposure_scales():
+    x = np.linspace(0, 1, 4096)[None, :, None].repeat(3, axis=2)
+    y = to_srgb8(x)[0, :, 0].astype(int)
+    assert np.all(np.diff(y) >= 0) and y[0] == 0 and y[-1] == 255
+    assert np.array_equal(to_srgb8(x * 0.5, exposure=2.0), to_srgb8(x))
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, np.nan])
+def test_srgb_bad_exposure(bad):
+    with pytest.raises(ValueError, match="exposure"):
+        to_srgb8(np.zeros((2, 2, 3)), exposure=bad)
+
+
+def test_srgb_bad_shape():
+    with pytest.raises(ValueError, match=r"rgb must have shape \(\.\.\., H, W, 3\)"):
+        to_srgb8(np.zeros((2, 2, 4)))
+
+
+def test_png_has_the_size_and_tone_mapped_pixels(tmp_path):
+    rgb = np.random.default_rng(0).random((30, 40, 3)).astype(np.float32)
+    p = write_png(tmp_path / "p.png", rgb)
+    with Image.open(p) as im:
+        assert im.format == "PNG" and im.size == (40, 30) and im.mode == "RGB"
+        assert np.array_equal(np.asarray(im), to_srgb8(rgb))
+
+
+def test_png_keeps_uint8_and_refuses_overwrite(tmp_path):
+    img = np.random.default_rng(1).integers(0, 256, (8, 9, 3), dtype=np.uint8)
+    p = write_png(tmp_path / "p.png", img)
+    before = p.read_bytes()
+    with pytest.raises(FileExistsError, match="overwrite"):
+        write_png(p, np.zeros((8, 9, 3), np.uint8))
+    assert p.read_bytes() == before
+    with Image.open(p) as im:
+        assert np.array_equal(np.asarray(im), img)
+    write_png(p, np.zeros((8, 9, 3), np.uint8), overwrite=True)
+    with Image.open(p) as im:
+        assert not np.asarray(im).any()
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["p.png"]
+
+
+def _solid_frames(colors, h=24, w=40):
+    return [np.broadcast_to(np.array(c, np.uint8), (h, w, 3)).copy() for c in colors]
+
+
+def test_gif_frames_count_colours_timing_and_loop(tmp_path):
+    colors = [(255, 0, 0), (0, 255, 0), (0, 0, 255), (200, 150, 100)]
+    p = write_gif(tmp_path / "a.gif", _solid_frames(colors), fps=20)
+    with Image.open(p) as im:
+        assert im.format == "GIF" and im.size == (40, 24) and im.n_frames == 4
+        assert im.info["loop"] == 0 and im.info["duration"] == 50
+        for k, c in enumerate(colors):
+            im.seek(k)
+            assert np.all(np.asarray(im.convert("RGB")) == np.array(c, np.uint8)), f"frame {k}"
+
+
+def test_gif_is_downscaled_to_max_width_keeping_aspect(tmp_path):
+    p = write_gif(tmp_path / "a.gif", _solid_frames([(10, 20, 30)] * 2, h=120, w=640), max_width=320)
+    with Image.open(p) as im:
+        assert im.size == (320, 60)
+
+
+def test_gif_from_linear_float_frames(tmp_path):
+    frames = [np.full((6, 8, 3), v, np.float32) for v in (0.0, 0.5, 1.0)]
+    p = write_gif(tmp_path / "a.gif", frames)
+    with Image.open(p) as im:
+        got = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            got.append(int(np.asarray(im.convert("RGB"))[0, 0, 0]))
+    assert got == [0, 188, 255]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"images": []}, "images must hold at least one image"),
+    ({"images": [np.zeros((4, 4, 3), np.uint8), np.zeros((4, 5, 3), np.uint8)]}, "same shape"),
+    ({"fps": 0}, "fps must be in"),
+    ({"images": [np.zeros((4, 4), np.uint8)]}, r"images\[0\] must have shape \(H, W, 3\)"),
+])
+def test_gif_bad_input(tmp_path, kwargs, match):
+    args = {"images": [np.zeros((4, 4, 3), np.uint8)], **kwargs}
+    with pytest.raises(ValueError, match=match):
+        write_gif(tmp_path / "a.gif", **args)
+    assert list(tmp_path.iterdir()) == []

@@ -137,6 +137,8 @@ class Motion:
 
         Raises
         ------
+        FileNotFoundError
+            ``path`` does not exist.
         ValueError
             The file is not a walker motion archive, or a key is missing (the message names it), or the
             arrays do not have the shapes of the Motion contract.
@@ -166,6 +168,8 @@ class Motion:
             meta = json.loads(str(need("meta_json")))
         except json.JSONDecodeError as exc:
             raise ValueError(f"motion file {str(path)!r} has corrupt JSON: {exc}") from exc
+        if not isinstance(layout, dict) or not isinstance(meta, dict):
+            raise ValueError(f"motion file {str(path)!r}: layout_json and meta_json must hold JSON objects")
         mappings = {}
         for group in _MAPPINGS:
             if group not in layout:

@@ -120,19 +120,22 @@ def render_frame(scene: FrameScene, *, seed: int = 0) -> np.ndarray:
     return np.array(mi.render(loaded, seed=seed), dtype=np.float32)
 
 
-def render_with_segment_ids(scene: FrameScene) -> tuple[np.ndarray, np.ndarray]:
+def render_with_segment_ids(scene: FrameScene, *, scene_dict: dict | None = None,
+                            seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Radiance (H, W, 3) float32 and segment id (H, W) int32 (k = ``scene.names[k]``, N = floor, -1 miss).
 
-    Uses Mitsuba's ``aov`` integrator (``shape_index``) around :data:`DIRECT`; the radiance is bit-identical
-    to :func:`render_frame`. About 10x the cost of a plain render at 640x480 in 3.9.1 (notes section 6); the
-    NumPy reference gives the same ids far cheaper.
+    Wraps the dict's integrator (default :data:`DIRECT`) in Mitsuba's ``aov`` integrator (``shape_index``);
+    the radiance is bit-identical to :func:`render_frame`. ``scene_dict`` renders a prebuilt (e.g. modified)
+    dict instead of ``scene_dict_from(scene)``; its shapes must keep the ids of :func:`shape_ids`. About 10x
+    the cost of a plain render at 640x480 in 3.9.1 (notes section 6); the NumPy reference gives the same ids
+    far cheaper.
     """
     mi = ensure_variant()
-    loaded = mi.load_dict(scene_dict_from(scene, integrator={"type": "aov", "aovs": "si:shape_index",
-                                                             "img": dict(DIRECT)}))
-    out = np.array(mi.render(loaded))
-    keys = shape_ids(scene)
-    index_of = {key: k for k, key in enumerate(keys)}
+    d = dict(scene_dict_from(scene) if scene_dict is None else scene_dict)
+    d["integrator"] = {"type": "aov", "aovs": "si:shape_index", "img": d.get("integrator", dict(DIRECT))}
+    loaded = mi.load_dict(d)
+    out = np.array(mi.render(loaded, seed=seed))
+    index_of = {key: k for k, key in enumerate(shape_ids(scene))}
     # shape_index is 1 + the position in scene.shapes() (0 = miss), which is not dict order
     lut = np.array([-1] + [index_of[s.id()] for s in loaded.shapes()], dtype=np.int32)
     return np.ascontiguousarray(out[..., :3], dtype=np.float32), lut[np.rint(out[..., 3]).astype(np.int64)]

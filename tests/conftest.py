@@ -7,3 +7,19 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("walker")
+
+
+# --- rendering tests (engineer R1): Mitsuba's scalar_rgb variant, selected in one place --------------------
+import gc  # noqa: E402
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture
+def mitsuba_variant():
+    """``mitsuba`` with the scalar_rgb variant selected (``mitsuba_scenes.mitsuba.ensure_variant``);
+    collects garbage afterwards so old scenes do not linger between render tests (notes section 7)."""
+    from mitsuba_scenes.mitsuba import ensure_variant
+
+    yield ensure_variant()
+    gc.collect()

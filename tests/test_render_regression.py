@@ -1,0 +1,261 @@
+"""Mitsuba (scalar_rgb) frames against the NumPy reference tracer (issue 4 sections 1, 5).
+
+The comparison (:func:`compare`) has two parts, judged apart:
+
+1. Silhouettes. Per segment id (16 ellipsoids, the floor, the background) the Mitsuba mask (from the
+   ``aov`` shape_index) and the reference mask may differ in at most ``ID_MAX_DIFF_PX`` = 2 pixels, i.e.
+   IoU >= 1 - 2/|A u B| (for the whole frame IoU >= 0.999 at 160x120). Measured on 144 frames (two motions,
+   three views, tracking and fixed, 160x120 and 320x240): 0 mismatched pixels. The allowance covers rays
+   that graze a silhouette within Mitsuba's float32 ray setup (pixel centres hit to 1.7e-4 px, notes
+   section 3): about 300 silhouette pixels per frame give ~0.1 expected flips.
+2. Shading on interior pixels: pixels whose 3x3 neighbourhood has a single id in both images (the 1-px band
+   at every silhouette, floor edge and segment junction is excluded; there a grazing shadow ray may hit the
+   ellipsoid in float32, notes section 4: p99.9 6.5e-3 over all pixels). Per pixel
+   rel = max over RGB of |m - r| / max(|r|, 1e-3 * max(r)). Pass: at most ``MAX_OUTLIERS`` = 2 pixels with
+   rel > ``REL_TOL`` = 1e-3, and median rel <= ``MEDIAN_TOL`` = 1e-5. Measured on the same 144 frames:
+   median 1.2e-6, p99.9 1.2e-5 (160x120) / 4.0e-5 (320x240), max 4.2e-5 / 1.9e-4, i.e. float32 rounding
+   (notes: median 4.7e-7); REL_TOL is 5x the worst interior pixel seen, MEDIAN_TOL 8x the median.
+
+Negative tests build broken renders on purpose (plain non-uniformly scaled spheres instead of instanced
+ellipsoids, the camera shifted by one pixel, a mirrored image, no 1/r^2 falloff) and assert the comparison
+rejects each for the right reason. On a failure, image, reference and error map are written as EXR into
+``tmp_path`` and named in the assertion message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from _render_helpers import short_walk
+from mitsuba_scenes import reference
+from mitsuba_scenes.scene import describe
+
+pytestmark = pytest.mark.render
+
+ID_MAX_DIFF_PX = 2
+REL_TOL = 1e-3
+REL_FLOOR = 1e-3
+MAX_OUTLIERS = 2
+MEDIAN_TOL = 1e-5
+W, H = 160, 120
+
+
+@dataclass
+class Comparison:
+    """Result of :func:`compare`: per-id pixel differences and IoUs, interior shading errors."""
+
+    id_diff: dict[int, int]
+    iou: dict[int, float]
+    rel: np.ndarray = field(repr=False)
+    rel_map: np.ndarray = field(repr=False)
+
+    @property
+    def silhouettes_ok(self) -> bool:
+        return max(self.id_diff.values()) <= ID_MAX_DIFF_PX
+
+    @property
+    def n_outliers(self) -> int:
+        return int(np.sum(self.rel > REL_TOL))
+
+    @property
+    def median(self) -> float:
+        return float(np.median(self.rel)) if self.rel.size else np.inf
+
+    @property
+    def shading_ok(self) -> bool:
+        return self.rel.size > 0 and self.n_outliers <= MAX_OUTLIERS and self.median <= MEDIAN_TOL
+
+    @property
+    def ok(self) -> bool:
+        return self.silhouettes_ok and self.shading_ok
+
+    def summary(self) -> str:
+        worst = max(self.id_diff, key=self.id_diff.get)
+        return (f"silhouettes: worst id {worst} differs in {self.id_diff[worst]} px (allowed {ID_MAX_DIFF_PX}), "
+                f"min IoU {min(self.iou.values()):.5f}; shading: {self.rel.size} interior px, median rel "
+                f"{self.median:.3g} (<= {MEDIAN_TOL:g}), max {self.rel.max(initial=0):.3g}, "
+                f"{self.n_outliers} > {REL_TOL:g} (allowed {MAX_OUTLIERS})")
+
+
+def _uniform_3x3(ids: np.ndarray) -> np.ndarray:
+    pad = np.pad(ids, 1, mode="edge")
+    h, w = ids.shape
+    out = np.ones(ids.shape, dtype=bool)
+    for dj in (0, 1, 2):
+        for di in (0, 1, 2):
+            out &= pad[dj:dj + h, di:di + w] == ids
+    return out
+
+
+def compare(img: np.ndarray, ids: np.ndarray, ref: reference.ReferenceImage) -> Comparison:
+    """Compare a render (radiance (H, W, 3), segment ids (H, W)) with the reference (see module docstring)."""
+    all_ids = np.union1d(np.unique(ids), np.unique(ref.segment_id))
+    id_diff, iou = {}, {}
+    for k in all_ids:
+        a, b = ids == k, ref.segment_id == k
+        union = int(np.sum(a | b))
+        id_diff[int(k)] = int(np.sum(a ^ b))
+        iou[int(k)] = float(np.sum(a & b)) / union
+    interior = _uniform_3x3(ids) & _uniform_3x3(ref.segment_id) & (ids == ref.segment_id)
+    r = ref.radiance
+    denom = np.maximum(np.abs(r), REL_FLOOR * max(float(r.max()), 1e-30))
+    rel_map = np.max(np.abs(img.astype(np.float64) - r) / denom, axis=-1)
+    return Comparison(id_diff=id_diff, iou=iou, rel=rel_map[interior], rel_map=np.where(interior, rel_map, 0.0))
+
+
+def write_evidence(out_dir: Path, name: str, img: np.ndarray, ids: np.ndarray,
+                   ref: reference.ReferenceImage, cmp: Comparison) -> list[Path]:
+    """Write ``name``_img/_ref/_error.exr (float32 RGB; error: |img - ref| RGB plus ``rel`` and ``id_diff``
+    channels) into ``out_dir``; return the paths."""
+    import OpenEXR
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    err = np.abs(img.astype(np.float64) - ref.radiance)
+    files = {
+        "img": {"RGB": np.ascontiguousarray(img, dtype=np.float32)},
+        "ref": {"RGB": np.ascontiguousarray(ref.radiance, dtype=np.float32)},
+        "error": {"RGB": np.ascontiguousarray(err, dtype=np.float32),
+                  "rel": np.ascontiguousarray(cmp.rel_map, dtype=np.float32),
+                  "id_diff": np.ascontiguousarray(ids != ref.segment_id, dtype=np.float32)},
+    }
+    paths = []
+    for suffix, channels in files.items():
+        path = out_dir / f"{name}_{suffix}.exr"
+        OpenEXR.File(header, channels).write(str(path))
+        paths.append(path)
+    return paths
+
+
+def assert_matches(img, ids, ref, tmp_path: Path, name: str) -> Comparison:
+    cmp = compare(img, ids, ref)
+    if not cmp.ok:
+        paths = write_evidence(tmp_path, name, img, ids, ref, cmp)
+        pytest.fail(f"{name}: Mitsuba differs from the reference: {cmp.summary()}; evidence: "
+                    + ", ".join(str(p) for p in paths))
+    return cmp
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return short_walk()
+
+
+def _frames(n):
+    return sorted({0, n // 2, n - 1})
+
+
+@pytest.mark.parametrize("view", ["45", "side"])
+@pytest.mark.parametrize("which", ["first", "middle", "last"])
+def test_mitsuba_matches_reference(mitsuba_variant, walk, tmp_path, view, which):
+    from mitsuba_scenes.mitsuba import render_with_segment_ids
+
+    frame = {"first": 0, "middle": walk.n_frames // 2, "last": walk.n_frames - 1}[which]
+    scene = describe(walk, frame, view, W, H)
+    img, ids = render_with_segment_ids(scene)
+    ref = reference.render(scene)
+    cmp = assert_matches(img, ids, ref, tmp_path, f"{view}_f{frame}")
+    # the frame really shows the figure: most segments on screen, a real interior to judge
+    assert len([k for k in cmp.id_diff if 0 <= k < scene.n_shapes]) >= 10
+    assert cmp.rel.size > 0.5 * W * H
+
+
+def test_fixed_camera_and_no_floor(mitsuba_variant, walk, tmp_path):
+    from mitsuba_scenes.mitsuba import render_with_segment_ids
+
+    scene = describe(walk, walk.n_frames - 1, "front", W, H, track=False, floor=False)
+    img, ids = render_with_segment_ids(scene)
+    ref = reference.render(scene)
+    assert scene.n_shapes not in np.unique(ids)
+    assert_matches(img, ids, ref, tmp_path, "front_fixed_nofloor")
+
+
+@pytest.fixture(scope="module")
+def base_case(walk):
+    """One frame of the walk in the 45 view: scene, Mitsuba image and ids, reference."""
+    from mitsuba_scenes.mitsuba import ensure_variant, render_with_segment_ids
+
+    ensure_variant()
+    scene = describe(walk, walk.n_frames // 2, "45", W, H)
+    img, ids = render_with_segment_ids(scene)
+    return scene, img, ids, reference.render(scene)
+
+
+def test_plain_spheres_are_not_ellipsoids(mitsuba_variant, base_case):
+    """A ``sphere`` with to_world = [R diag(a) | c] renders a round sphere of radius |M e_x| (it matches the
+    reference of such spheres), so the comparison rejects it; the instanced unit sphere is exact."""
+    from mitsuba_scenes.mitsuba import render_with_segment_ids, scene_dict_from, shape_ids
+    from mitsuba_scenes.scene import FrameScene
+
+    scene, _, _, ref = base_case
+    d = scene_dict_from(scene)
+    T = scene.to_world()
+    for k, key in enumerate(shape_ids(scene)[:scene.n_shapes]):
+        group = d.pop("grp" + key[3:])
+        d[key] = {"type": "sphere", "to_world": mitsuba_variant.ScalarTransform4f(T[k].tolist()),
+                  "bsdf": group["sphere"]["bsdf"]}
+    img, ids = render_with_segment_ids(scene, scene_dict=d)
+    cmp = compare(img, ids, ref)
+    assert not cmp.silhouettes_ok and not cmp.ok, cmp.summary()
+    assert min(cmp.iou[k] for k in range(scene.n_shapes) if k in cmp.iou) < 0.8
+
+    radius = np.linalg.norm(scene.linear_parts()[:, :, 0], axis=1)
+    spheres = FrameScene(names=scene.names, centers=scene.centers, semi_axes=np.repeat(radius[:, None], 3, 1),
+                         rotations=np.tile(np.eye(3), (scene.n_shapes, 1, 1)), colors=scene.colors,
+                         camera=scene.camera, light_position=scene.light_position,
+                         light_intensity=scene.light_intensity, floor=scene.floor)
+    assert compare(img, ids, reference.render(spheres)).silhouettes_ok
+
+
+def test_camera_shifted_one_pixel_is_rejected(mitsuba_variant, base_case):
+    from mitsuba_scenes.mitsuba import render_with_segment_ids, scene_dict_from
+
+    scene, _, _, ref = base_case
+    d = scene_dict_from(scene)
+    d["sensor"]["principal_point_offset_x"] = 1.0 / W
+    img, ids = render_with_segment_ids(scene, scene_dict=d)
+    # the broken render is the reference moved by exactly one column...
+    assert np.mean(ids[:, :-1] == ref.segment_id[:, 1:]) > 0.999
+    cmp = compare(img, ids, ref)
+    # ...and the comparison rejects it
+    assert not cmp.silhouettes_ok and not cmp.ok, cmp.summary()
+
+
+def test_mirrored_image_is_rejected(base_case, tmp_path):
+    scene, img, ids, ref = base_case
+    cmp = compare(img[:, ::-1], ids[:, ::-1], ref)
+    assert not cmp.silhouettes_ok and not cmp.ok, cmp.summary()
+    # a failing assert_matches names the evidence it wrote, which reads back as the arrays compared
+    import OpenEXR
+
+    with pytest.raises(pytest.fail.Exception) as info:
+        assert_matches(img[:, ::-1], ids[:, ::-1], ref, tmp_path, "mirrored")
+    paths = [tmp_path / f"mirrored_{s}.exr" for s in ("img", "ref", "error")]
+    assert all(str(p) in str(info.value) and p.stat().st_size > 0 for p in paths)
+    with OpenEXR.File(str(paths[0])) as f:
+        assert np.array_equal(f.channels()["RGB"].pixels, img[:, ::-1])
+    with OpenEXR.File(str(paths[2]), separate_channels=True) as f:
+        assert f.channels()["id_diff"].pixels.sum() == sum(cmp.id_diff.values()) / 2
+
+
+def test_missing_falloff_is_rejected(base_case):
+    """L * (r / D)^2: the 1/r^2 falloff removed, normalised to agree at the target distance D."""
+    scene, img, ids, ref = base_case
+    D = np.linalg.norm(scene.camera.eye - scene.camera.target)
+    gain = np.where(np.isfinite(ref.depth), (ref.depth / D) ** 2, 0.0)
+    cmp = compare(img * gain[..., None], ids, ref)
+    assert cmp.silhouettes_ok and not cmp.shading_ok and not cmp.ok, cmp.summary()
+
+
+def test_renders_are_deterministic(mitsuba_variant, base_case):
+    from mitsuba_scenes.mitsuba import render_frame
+
+    scene, img, _, _ = base_case
+    a = render_frame(scene)
+    b = render_frame(scene, seed=12345)
+    assert a.dtype == np.float32 and a.shape == (H, W, 3) and a.flags.c_contiguous
+    assert np.array_equal(a, b) and np.array_equal(a, img)

@@ -1,0 +1,389 @@
+"""Render a walk to EXR frames plus previews: ``render_sequence`` (issue 4 §3), with frame-level parallelism.
+
+Pipeline: every frame is described up front (``scene.describe`` -> picklable ``FrameScene``) and every output
+checked BEFORE anything renders; then each frame is rendered by Mitsuba (``mitsuba.render_frame``, scalar_rgb)
+in this process or in a spawn process pool (one drjit thread per worker, notes/mitsuba.md §9b), written as
+EXR atomically, and tone mapped for the previews. Optional depth and segment-id channels come from the
+analytic NumPy tracer (``mitsuba_scenes.reference``) rather than Mitsuba's ``aov`` integrator, which costs
+about ten times a direct render in 3.9.1 (notes §6; numbers in ``bench/render.py``).
+
+Outputs in ``out_dir``: ``frame_0000.exr`` ... (named by the motion frame index), ``preview.png`` (the middle
+frame, sRGB), ``sequence.gif`` (all frames, animated) and ``strobe.png`` (several poses of the walk in one
+image, seen by one fixed camera, as in the paper's Figures 11-12).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from walker._validation import check_int
+
+from .exr import camera_attributes, check_compression, check_writable_target, write_exr
+from .preview import to_srgb8, write_gif, write_png
+from .scene import FrameScene, describe
+from .sweeps import Sweep, load_sweep
+
+__all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES", "default_workers",
+           "aux_channels"]
+
+#: File names of the previews written next to the frames.
+PREVIEW_NAMES: dict[str, str] = {"preview": "preview.png", "gif": "sequence.gif", "strobe": "strobe.png"}
+
+#: Largest width of the GIF frames: wider frames are box-averaged by an integer factor (aspect kept), so
+#: the animation stays small and quick to encode.
+GIF_MAX_WIDTH = 320
+
+#: Frames below which one process (Mitsuba's own 2 threads) beats a pool (process start-up ~1 s, measured
+#: with bench/render.py on the 2-core machine).
+_MIN_FRAMES_FOR_POOL = 16
+
+
+def frame_filename(frame: int, n_frames: int) -> str:
+    """``frame_0007.exr``: the motion frame index, zero-padded to at least 4 digits."""
+    return f"frame_{frame:0{max(4, len(str(n_frames - 1)))}d}.exr"
+
+
+def default_workers(n_frames: int, width: int, height: int) -> int:
+    """Worker processes that render ``n_frames`` fastest here: 1 (in-process, 2 drjit threads) for short
+    sequences, else one single-threaded worker per core (2 x 1 beats 1 x 2, notes §9b)."""
+    cores = os.cpu_count() or 1
+    if cores < 2 or n_frames < _MIN_FRAMES_FOR_POOL:
+        return 1
+    return min(cores, n_frames)
+
+
+def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
+    """Exact depth and segment-id channels of ``scene`` from the analytic NumPy tracer.
+
+    Returns a dict with ``depth`` (H, W) float32 metres along the camera's optical axis from the eye
+    (inf where no surface is hit) and/or ``segment_id`` (H, W) uint32: 0 = background, k + 1 =
+    ``scene.names[k]``, N + 1 = floor.
+    """
+    from . import reference
+
+    out = {}
+    if not (depth or segment_ids):
+        return out
+    hits = reference.render(scene, shadows=False)  # primary hits only: depth and ids need no shadow rays
+    if depth:
+        f = scene.camera.basis()[0]
+        cos = scene.camera.rays() @ f
+        z = np.where(np.isfinite(hits.depth), hits.depth * cos, np.inf)
+        out["depth"] = z.astype(np.float32)
+    if segment_ids:
+        out["segment_id"] = (hits.segment_id.astype(np.int64) + 1).astype(np.uint32)
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class _Job:
+    """One frame for a worker: the scene and where/how to write it (all picklable)."""
+
+    scene: FrameScene
+    path: str
+    attributes: dict
+    depth: bool
+    segment_ids: bool
+    overwrite: bool
+    thumb_factor: int | None
+    compression: str
+    keep_full: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class _Result:
+    path: str
+    thumb: np.ndarray | None
+    full: np.ndarray | None
+    seconds: dict
+
+
+def _init_worker() -> None:
+    """Pool initializer: scalar_rgb variant and one drjit thread per worker process (notes §9b)."""
+    import drjit as dr
+
+    from .mitsuba import ensure_variant
+
+    ensure_variant()
+    dr.set_thread_count(1)
+
+
+def _box_downscale(rgb: np.ndarray, factor: int) -> np.ndarray:
+    """Average ``factor`` x ``factor`` pixel blocks of a linear image (the ragged edge is cropped)."""
+    if factor == 1:
+        return rgb
+    h, w = (rgb.shape[0] // factor) * factor, (rgb.shape[1] // factor) * factor
+    return rgb[:h, :w].reshape(h // factor, factor, w // factor, factor, 3).mean(axis=(1, 3))
+
+
+def _render_job(job: _Job) -> _Result:
+    from .mitsuba import render_frame
+
+    t0 = time.perf_counter()
+    rgb = render_frame(job.scene)
+    t1 = time.perf_counter()
+    aux = aux_channels(job.scene, job.depth, job.segment_ids)
+    t2 = time.perf_counter()
+    write_exr(job.path, rgb, depth=aux.get("depth"), segment_id=aux.get("segment_id"),
+              attributes=job.attributes, overwrite=job.overwrite, compression=job.compression)
+    t3 = time.perf_counter()
+    full = to_srgb8(rgb) if job.keep_full else None
+    thumb = None if job.thumb_factor is None else to_srgb8(_box_downscale(rgb, job.thumb_factor))
+    t4 = time.perf_counter()
+    return _Result(job.path, thumb, full, {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3})
+
+
+def _render_strobe(scene: FrameScene) -> np.ndarray:
+    from .mitsuba import render_frame
+
+    return render_frame(scene)
+
+
+def strobe_scene(motion, frames: Sequence[int], view="45", width: int = 640, height: int = 480,
+                 floor: bool = True, **options) -> FrameScene:
+    """One scene holding the figure at each of ``frames``, seen by one fixed camera (Figs. 11-12).
+
+    A named view is forced to ``track=False`` so the camera frames the whole walk. Segment names become
+    ``"<name>@<frame>"``; the light and floor are those of the first frame.
+    """
+    frames = [check_int(f, 0, "frames", motion.n_frames - 1) for f in frames]
+    if not frames:
+        raise ValueError("frames must hold at least one frame index, got none")
+    opts = dict(options)
+    if isinstance(view, str):
+        opts["track"] = False
+    parts = [describe(motion, f, view, width, height, floor, **opts) for f in frames]
+    first = parts[0]
+    return dataclasses.replace(
+        first,
+        names=tuple(f"{n}@{p.frame}" for p in parts for n in p.names),
+        centers=np.concatenate([p.centers for p in parts]),
+        semi_axes=np.concatenate([p.semi_axes for p in parts]),
+        rotations=np.concatenate([p.rotations for p in parts]),
+        colors=np.concatenate([p.colors for p in parts]),
+        view=f"strobe:{first.view}",
+    )
+
+
+def _resolve_frames(motion, view, frames) -> tuple[list[int], list]:
+    """Motion frame indices and the per-frame (view, options, label) of the sequence."""
+    n_motion = motion.n_frames
+    if frames is None:
+        count = view.n_frames(n_motion) if isinstance(view, Sweep) else n_motion
+        idx = list(range(count))
+    else:
+        if isinstance(frames, (str, bytes)) or not hasattr(frames, "__iter__"):
+            raise ValueError(f"frames must be None or a sequence of frame indices, got {frames!r}")
+        idx = [check_int(f, 0, "frames", n_motion - 1) for f in frames]
+        if not idx:
+            raise ValueError("frames must hold at least one frame index, got none")
+        if len(set(idx)) != len(idx):
+            raise ValueError("frames must not repeat a frame index (each frame is one file)")
+    if isinstance(view, Sweep):
+        views = view.frame_views(len(idx))
+        if len(views) != len(idx):
+            raise ValueError(f"frames has {len(idx)} entries but sweep {view.name!r} covers {len(views)} "
+                             "frames; pass frames=None or as many frames as the sweep")
+        return idx, [(v.view, dict(v.options), v.label) for v in views]
+    return idx, [(view, {}, None)] * len(idx)
+
+
+def _check_out_dir(out_dir) -> Path:
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"out_dir {str(out)!r} exists and is not a folder")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise PermissionError(f"out_dir {str(out)!r} is not writable (folder {str(probe)!r})")
+    return out
+
+
+def _strobe_frames(idx: list[int], poses: int) -> list[int]:
+    k = min(poses, len(idx))
+    picks = np.unique(np.round(np.linspace(0, len(idx) - 1, k)).astype(int))
+    return [idx[p] for p in picks]
+
+
+def _strobe_view(view):
+    """The fixed view of the strobe: the view itself, or a sweep's first explicit/named view."""
+    if not isinstance(view, Sweep):
+        return view
+    for shot in view.shots:
+        v = getattr(shot, "view", None)
+        if v is not None:
+            return v
+    return "45"
+
+
+def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 480, frames=None, *,
+                    workers: int | None = None, depth: bool = False, segment_ids: bool = False,
+                    overwrite: bool = False, preview: bool = True, progress: bool = True, floor: bool = True,
+                    strobe_poses: int = 6, gif_fps: float | None = None, compression: str = "zip",
+                    timings: dict | None = None,
+                    **options) -> list[Path]:
+    """Render frames of ``motion`` to EXR files in ``out_dir`` (created if missing), plus previews.
+
+    Parameters
+    ----------
+    motion : walker.Motion
+    out_dir : output folder (str or Path); its nearest existing ancestor must be writable.
+    view : "45", "side", "front", a ``scene.Camera``, ``(eye, target, up, fov_deg)``, a ``sweeps.Sweep`` or
+        the ``pathlib.Path`` of a sweep TOML file.
+    width, height : image size in pixels, in [1, 16384].
+    frames : motion frame indices to render (distinct); None = every frame (a sweep: as many as it covers).
+    workers : processes rendering frames; None picks the fastest for this machine (``default_workers``);
+        1 renders in this process; N > 1 uses a spawn pool with one drjit thread per worker.
+    depth, segment_ids : add the 'Z' (float32 metres along the optical axis, inf = no hit) and 'segment_id'
+        (uint32: 0 background, k + 1 segment k, N + 1 floor) channels, from the analytic NumPy tracer.
+    overwrite : replace existing files; otherwise an existing output raises FileExistsError before rendering.
+    preview : also write ``preview.png``, ``sequence.gif`` and ``strobe.png`` (``PREVIEW_NAMES``).
+    progress : show a tqdm progress bar (on stderr).
+    floor : include the floor plane.
+    strobe_poses : poses in the stroboscopic still, >= 1.
+    gif_fps : GIF frame rate; None = the motion's frame rate, capped to [1, 50].
+    compression : EXR compression, a key of ``exr.COMPRESSIONS`` ("zip" default; "zstd" is ~3x faster to
+        write and smaller, but needs OpenEXR >= 3.4 to read).
+    timings : if a dict is given, it is filled with seconds spent per stage (for ``bench/render.py``).
+    **options : ``scene.describe`` options (colors, light_intensity, track, distance_m, fov_deg, ...).
+
+    Returns
+    -------
+    The files written: the EXR frames in order, then the previews (if any).
+
+    Raises
+    ------
+    ValueError for bad parameters (naming them); FileExistsError for an existing output without
+    ``overwrite``; PermissionError / NotADirectoryError for an unusable ``out_dir``. All are raised before
+    any rendering; if rendering fails midway, the files this call created are removed.
+    """
+    t_start = time.perf_counter()
+    if isinstance(view, Path):
+        view = load_sweep(view)
+    for name, flag in (("depth", depth), ("segment_ids", segment_ids), ("overwrite", overwrite),
+                       ("preview", preview), ("progress", progress), ("floor", floor)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise ValueError(f"{name} must be True or False, got {flag!r}")
+    width = check_int(width, 1, "width", 16384)
+    height = check_int(height, 1, "height", 16384)
+    strobe_poses = check_int(strobe_poses, 1, "strobe_poses")
+    check_compression(compression)
+    out = _check_out_dir(out_dir)
+    idx, per_frame = _resolve_frames(motion, view, frames)
+    if workers is None:
+        workers = default_workers(len(idx), width, height)
+    workers = check_int(workers, 1, "workers", 64)
+
+    scenes = []
+    for f, (v, opts, label) in zip(idx, per_frame):
+        fs = describe(motion, f, v, width, height, floor, **{**options, **opts})
+        scenes.append(fs if label is None else dataclasses.replace(fs, view=label))
+    strobe = None
+    if preview:
+        strobe = strobe_scene(motion, _strobe_frames(idx, strobe_poses), _strobe_view(view), width, height,
+                              floor, **options)
+    t_describe = time.perf_counter()
+
+    paths = [out / frame_filename(f, motion.n_frames) for f in idx]
+    preview_paths = {k: out / name for k, name in PREVIEW_NAMES.items()} if preview else {}
+    existing = [p for p in [*paths, *preview_paths.values()] if p.exists()]
+    if existing and not overwrite:
+        more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
+        raise FileExistsError(f"{str(existing[0])!r}{more} already exist(s); pass overwrite=True "
+                              "(CLI: --overwrite) to replace")
+    for p in existing:
+        if p.is_dir():
+            raise IsADirectoryError(f"{str(p)!r} is a folder; cannot write a file there")
+    out.mkdir(parents=True, exist_ok=True)
+    for p in paths[:1]:
+        check_writable_target(p, overwrite)
+
+    import walker
+
+    base_attrs = {"walker_version": str(getattr(walker, "__version__", "unknown")), "motion_frames": motion.n_frames}
+    if segment_ids:
+        base_attrs["segment_names"] = [*scenes[0].names, "floor"]
+    thumb_factor = -(-width // GIF_MAX_WIDTH) if preview else None
+    if thumb_factor is not None and height < thumb_factor:
+        thumb_factor = height
+    mid = len(idx) // 2
+    jobs = [_Job(fs, str(p), {**base_attrs, "frame": fs.frame, "time_s": float(fs.time_s), "view": fs.view,
+                              **camera_attributes(fs.camera)},
+                 depth, segment_ids, overwrite, thumb_factor, compression, preview and k == mid)
+            for k, (fs, p) in enumerate(zip(scenes, paths))]
+
+    created = [p for p in [*paths, *preview_paths.values()] if not p.exists()]
+    results: list[_Result | None] = [None] * len(jobs)
+    strobe_rgb = None
+    bar = None
+    try:
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(jobs), unit="frame", desc=f"render {out}", leave=True)
+        if workers == 1:
+            from .mitsuba import ensure_variant
+
+            ensure_variant()
+            for k, job in enumerate(jobs):
+                results[k] = _render_job(job)
+                if bar is not None:
+                    bar.update(1)
+            if strobe is not None:
+                strobe_rgb = _render_strobe(strobe)
+        else:
+            import multiprocessing
+
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx,
+                                     initializer=_init_worker) as pool:
+                futures = {pool.submit(_render_job, job): k for k, job in enumerate(jobs)}
+                strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
+                pending = set(futures)
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_EXCEPTION)
+                    for fut in done:
+                        results[futures[fut]] = fut.result()
+                        if bar is not None:
+                            bar.update(1)
+                if strobe_future is not None:
+                    strobe_rgb = strobe_future.result()
+        t_render = time.perf_counter()
+        written = [Path(r.path) for r in results]
+        if preview:
+            write_png(preview_paths["preview"], results[mid].full, overwrite=overwrite)
+            fps = gif_fps
+            if fps is None:
+                dt = float(np.median(np.diff(motion.times))) if motion.n_frames > 1 else 0.04
+                fps = min(50.0, max(1.0, 1.0 / dt if dt > 0 else 25.0))
+            write_gif(preview_paths["gif"], [r.thumb for r in results], fps=fps, max_width=None,
+                      overwrite=overwrite)
+            write_png(preview_paths["strobe"], strobe_rgb, overwrite=overwrite)
+            written += list(preview_paths.values())
+    except BaseException:
+        for p in created:
+            p.unlink(missing_ok=True)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    if timings is not None:
+        t_end = time.perf_counter()
+        per = [r.seconds for r in results]
+        timings.update({
+            "describe": t_describe - t_start,
+            "frames_wall": t_render - t_describe,
+            "previews": t_end - t_render,
+            "total": t_end - t_start,
+            "workers": workers,
+            **{f"sum_{k}": float(sum(s[k] for s in per)) for k in per[0]},
+        })
+    return written

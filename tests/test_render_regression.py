@@ -259,3 +259,68 @@ def test_renders_are_deterministic(mitsuba_variant, base_case):
     b = render_frame(scene, seed=12345)
     assert a.dtype == np.float32 and a.shape == (H, W, 3) and a.flags.c_contiguous
     assert np.array_equal(a, b) and np.array_equal(a, img)
+
+
+def test_scene_dict_contract(mitsuba_variant, walk):
+    """``mitsuba_scenes.scene_dict`` (issue 4 section 1): instanced unit spheres, floor, point light at the eye,
+    pinhole sensor with pixel-centre sampling, direct integrator; loads in scalar_rgb."""
+    import mitsuba_scenes
+
+    d = mitsuba_scenes.scene_dict(walk, 1, "side", 48, 36)
+    scene = describe(walk, 1, "side", 48, 36)
+    groups = [k for k, v in d.items() if isinstance(v, dict) and v.get("type") == "shapegroup"]
+    instances = [k for k, v in d.items() if isinstance(v, dict) and v.get("type") == "instance"]
+    assert len(groups) == len(instances) == 16
+    for g in groups:
+        assert d[g]["sphere"]["type"] == "sphere" and "to_world" not in d[g]["sphere"]
+        assert d[g]["sphere"]["bsdf"]["type"] == "diffuse"
+    M = np.array(d[instances[3]]["to_world"].matrix, dtype=np.float64)
+    assert np.allclose(M, scene.to_world()[3], atol=1e-6)
+    assert d["floor"]["type"] == "rectangle"
+    assert np.allclose(np.array(d["floor"]["to_world"].matrix)[:3, :3], np.diag([scene.floor.half_size_m] * 2 + [1]))
+    assert d["light"]["type"] == "point" and np.allclose(d["light"]["position"], scene.camera.eye)
+    assert d["integrator"] == {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
+    sensor = d["sensor"]
+    assert (sensor["type"], sensor["fov_axis"], sensor["fov"]) == ("perspective", "x", scene.camera.fov_deg)
+    assert sensor["sampler"] == {"type": "stratified", "sample_count": 1, "jitter": False}
+    assert sensor["film"]["rfilter"] == {"type": "box"} and sensor["film"]["component_format"] == "float32"
+    assert mitsuba_variant.variant() == "scalar_rgb"
+    loaded = mitsuba_variant.load_dict(d)
+    assert len(loaded.shapes()) == 17
+    assert "floor" not in mitsuba_scenes.scene_dict(walk, 1, "side", 48, 36, floor=False)
+    with pytest.raises(ValueError, match="view must be one of"):
+        mitsuba_scenes.scene_dict(walk, 1, "top")
+
+
+def test_figure_shapes_in_a_user_scene(mitsuba_variant, walk):
+    """The fragment drops into a scene with the user's own camera, light and integrator."""
+    import mitsuba_scenes
+
+    frag = mitsuba_scenes.figure_shapes(walk, 2, colors={"head": (1.0, 0.0, 0.0)})
+    assert len(frag) == 32 and "floor" not in frag and "sensor" not in frag
+    scene = describe(walk, 2, "front", 40, 60, floor=False)
+    cam = scene.camera
+    user = {"type": "scene", "integrator": {"type": "path", "max_depth": 3},
+            "emitter": {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}},
+            "sensor": {"type": "perspective", "fov": cam.fov_deg,
+                       "to_world": mitsuba_variant.ScalarTransform4f().look_at(
+                           origin=cam.eye.tolist(), target=cam.target.tolist(), up=[0, 0, 1]),
+                       "sampler": {"type": "stratified", "sample_count": 1, "jitter": False},
+                       "film": {"type": "hdrfilm", "width": 40, "height": 60, "rfilter": {"type": "box"}}},
+            **frag}
+    img = np.array(mitsuba_variant.render(mitsuba_variant.load_dict(user)))
+    figure = reference.render(scene).segment_id
+    head = figure == 0
+    # the environment shows through exactly where the reference sees no figure; the figure is darker and
+    # its head red
+    assert np.allclose(img[figure < 0], 1.0) and np.all(img[figure >= 0].max(axis=-1) < 1.0)
+    assert head.sum() > 3 and np.all(img[head][:, 0] > 3 * img[head][:, 1])
+    with pytest.raises(ValueError, match=r"unknown option\(s\) \['view'\] for figure_shapes"):
+        mitsuba_scenes.figure_shapes(walk, 0, view="45")
+
+
+def test_ensure_variant_switches_back_to_scalar_rgb(mitsuba_variant):
+    from mitsuba_scenes.mitsuba import ensure_variant
+
+    mitsuba_variant.set_variant("scalar_spectral")
+    assert ensure_variant().variant() == "scalar_rgb"

@@ -26,7 +26,7 @@ import numpy as np
 
 from .scene import FrameScene
 
-__all__ = ["ReferenceImage", "render", "BACKGROUND_ID"]
+__all__ = ["ReferenceImage", "render", "hits", "BACKGROUND_ID"]
 
 #: Segment id of pixels whose ray hits nothing.
 BACKGROUND_ID = -1
@@ -133,20 +133,31 @@ def _occluded(shapes: _Shapes, p: np.ndarray, n: np.ndarray, light: np.ndarray,
               candidates: list[np.ndarray | None]) -> np.ndarray:
     """(P,) bool: the segment from p (offset along the normal n) to the light is blocked by some shape.
 
-    ``candidates[k]`` is a bool (P,) mask of the rows shape k can block, or None for all rows.
+    ``candidates[k]`` is a bool (P,) mask of the rows ellipsoid k can block, or None for all rows. The floor
+    can only block rows whose (offset) start and the light lie on opposite sides of z = 0.
     """
     o = p + n * (_SHADOW_OFFSET * (1.0 + np.abs(p).max(axis=1, keepdims=True)))
+    may_floor = (np.sign(o[:, 2]) != np.sign(light[2])) if shapes.floor is not None else np.zeros(len(p), bool)
+    if any(c is None for c in candidates):
+        active = np.ones(len(p), dtype=bool)
+    else:
+        active = may_floor | np.logical_or.reduce(np.array(candidates), axis=0)
+    rows = np.flatnonzero(active)
+    o = o[rows]
     w = light - o
     dist = np.linalg.norm(w, axis=1)
     w = w / dist[:, None]
     t_max = dist * (1.0 - _SHADOW_END)
-    blocked = np.zeros(len(p), dtype=bool)
+    blocked = np.zeros(len(rows), dtype=bool)
     for k in range(shapes.n):
-        rows = slice(None) if candidates[k] is None else np.flatnonzero(candidates[k])
-        blocked[rows] |= shapes.hit_ellipsoid(k, o[rows], w[rows], 0.0) < t_max[rows]
-    if shapes.floor is not None:
-        blocked |= shapes.hit_floor(o, w, 0.0) < t_max
-    return blocked
+        sub = slice(None) if candidates[k] is None else np.flatnonzero(candidates[k][rows])
+        blocked[sub] |= shapes.hit_ellipsoid(k, o[sub], w[sub], 0.0) < t_max[sub]
+    sub = np.flatnonzero(may_floor[rows])
+    if sub.size:
+        blocked[sub] |= shapes.hit_floor(o[sub], w[sub], 0.0) < t_max[sub]
+    out = np.zeros(len(p), dtype=bool)
+    out[rows] = blocked
+    return out
 
 
 def _shadow_candidates(scene: FrameScene, boxes, pixels: np.ndarray) -> list[np.ndarray | None]:
@@ -162,28 +173,22 @@ def _shadow_candidates(scene: FrameScene, boxes, pixels: np.ndarray) -> list[np.
     return [None if b is None else (i >= b[0]) & (i < b[1]) & (j >= b[2]) & (j < b[3]) for b in boxes]
 
 
-def render(scene: FrameScene, *, shadows: bool = True) -> ReferenceImage:
-    """Ray trace ``scene``: radiance, depth, segment id and normal per pixel (see :class:`ReferenceImage`).
-
-    ``shadows=False`` skips the shadow rays (for measuring their cost; with the light at the eye they only
-    matter at grazing silhouettes).
-    """
+def _primary(scene: FrameScene):
+    """Camera rays (P, 3), nearest hit distance (P,) and id (P,), the shapes and their pixel boxes."""
     cam = scene.camera
-    H, W = cam.height, cam.width
     f, _, _ = cam.basis()
     d = cam.rays().reshape(-1, 3)
     o = cam.eye
     t_clip = cam.near_clip / (d @ f)
     shapes = _Shapes(scene)
-
-    best_t = np.full(H * W, np.inf)
-    best_id = np.full(H * W, BACKGROUND_ID, dtype=np.int32)
+    best_t = np.full(len(d), np.inf)
+    best_id = np.full(len(d), BACKGROUND_ID, dtype=np.int32)
     if scene.floor is not None:
         t = shapes.hit_floor(np.broadcast_to(o, d.shape), d, t_clip)
         closer = t < best_t
         best_t[closer] = t[closer]
         best_id[closer] = scene.n_shapes
-    pix = np.arange(H * W).reshape(H, W)
+    pix = np.arange(len(d)).reshape(cam.height, cam.width)
     boxes = _pixel_boxes(scene)
     for k, box in enumerate(boxes):
         idx = pix.ravel() if box is None else pix[box[2]:box[3], box[0]:box[1]].ravel()
@@ -194,6 +199,27 @@ def render(scene: FrameScene, *, shadows: bool = True) -> ReferenceImage:
         sel = idx[closer]
         best_t[sel] = t[closer]
         best_id[sel] = k
+    return d, best_t, best_id, shapes, boxes
+
+
+def hits(scene: FrameScene) -> tuple[np.ndarray, np.ndarray]:
+    """Primary hits only, no shading: depth (H, W) float64 metres from the eye (inf: miss) and segment id
+    (H, W) int32, equal to ``render(scene).depth`` and ``.segment_id``."""
+    _, t, ids, _, _ = _primary(scene)
+    shape = (scene.camera.height, scene.camera.width)
+    return t.reshape(shape), ids.reshape(shape)
+
+
+def render(scene: FrameScene, *, shadows: bool = True) -> ReferenceImage:
+    """Ray trace ``scene``: radiance, depth, segment id and normal per pixel (see :class:`ReferenceImage`).
+
+    ``shadows=False`` skips the shadow rays (with the light at the eye they only matter at grazing
+    silhouettes); :func:`hits` is cheaper still when only depth and ids are needed.
+    """
+    cam = scene.camera
+    H, W = cam.height, cam.width
+    o = cam.eye
+    d, best_t, best_id, shapes, boxes = _primary(scene)
 
     radiance = np.zeros((H * W, 3))
     normal = np.zeros((H * W, 3))
@@ -201,16 +227,14 @@ def render(scene: FrameScene, *, shadows: bool = True) -> ReferenceImage:
     p = o + best_t[hit, None] * d[hit]
     ids = best_id[hit]
     n = np.zeros_like(p)
-    albedo = np.zeros_like(p)
-    for k in range(scene.n_shapes):
-        m = ids == k
-        if np.any(m):
-            n[m] = shapes.normal(k, p[m])
-            albedo[m] = scene.colors[k]
-    if scene.floor is not None:
-        m = ids == scene.n_shapes
-        n[m] = (0.0, 0.0, 1.0)
-        albedo[m] = scene.floor.color
+    on_figure = ids < scene.n_shapes
+    k = ids[on_figure]
+    u = np.einsum("pij,pj->pi", shapes.Minv[k], p[on_figure] - shapes.c[k])
+    n_fig = np.einsum("pij,pj->pi", shapes.R[k], u / shapes.a[k])
+    n[on_figure] = n_fig / np.linalg.norm(n_fig, axis=1, keepdims=True)
+    n[~on_figure] = (0.0, 0.0, 1.0)
+    palette = scene.colors if scene.floor is None else np.vstack([scene.colors, scene.floor.color])
+    albedo = palette[ids]
     to_light = scene.light_position - p
     r2 = np.einsum("ij,ij->i", to_light, to_light)
     cos_l = np.einsum("ij,ij->i", n, to_light) / np.sqrt(r2)

@@ -135,6 +135,8 @@ def test_walk_frame_ids_and_outputs():
     assert s.n_shapes in ids and {0, 1} <= ids  # floor, head and chest visible
     assert np.all(img.radiance >= 0) and np.all(np.isfinite(img.radiance))
     assert np.all(np.isfinite(img.depth[img.segment_id >= 0]))
+    depth, ids = reference.hits(s)
+    assert np.array_equal(depth, img.depth) and np.array_equal(ids, img.segment_id)
 
 
 def test_reference_does_not_import_mitsuba():

@@ -177,11 +177,17 @@ def camera_for(motion, frame: int, view, width: int, height: int, **options) -> 
     """Resolve ``view`` (a name, a :class:`Camera`, or ``(eye, target, up, fov_deg)``) to ``(camera, name)``.
 
     A :class:`Camera` is returned unchanged (its own size wins); a tuple uses ``width``/``height`` and the
-    ``near_clip`` option. The name is the view key, or "custom" for an explicit camera.
+    ``near_clip`` option. The name is the view key, or "custom" for an explicit camera. Camera options
+    (distance, angles, track, ...) given with an explicit camera raise ValueError.
     """
+    if isinstance(view, (Camera, tuple, list)):
+        shaping = sorted(set(options) - ({"near_clip"} if isinstance(view, (tuple, list)) else set()))
+        if shaping:
+            raise ValueError(f"options {shaping} only apply to a named view ({', '.join(VIEWS)}), "
+                             "not to an explicit camera")
     if isinstance(view, Camera):
         return view, "custom"
-    if isinstance(view, (tuple, list)) and not isinstance(view, str):
+    if isinstance(view, (tuple, list)):
         if len(view) != 4:
             raise ValueError(f"view as a tuple must be (eye, target, up, fov_deg), got {len(view)} items")
         eye, target, up, fov = view

@@ -115,6 +115,10 @@ def test_explicit_camera_views(walk):
     assert s.camera is cam and s.view == "custom"
     s = describe(walk, 0, ((3, 3, 2), (0, 0, 1), (0, 0, 1), 50.0), width=40, height=30)
     assert np.allclose(s.camera.eye, [3, 3, 2]) and (s.camera.width, s.camera.height) == (40, 30)
+    with pytest.raises(ValueError, match=r"options \['distance_m'\] only apply to a named view"):
+        describe(walk, 0, cam, distance_m=3.0)
+    s = describe(walk, 0, ((3, 3, 2), (0, 0, 1), (0, 0, 1), 50.0), width=40, height=30, near_clip=0.5)
+    assert s.camera.near_clip == 0.5
     s = describe(walk, 0, "45", 40, 30, azimuth_deg=-90, elevation_deg=0, distance_m=4.0)
     assert np.linalg.norm(s.camera.eye - s.camera.target) == pytest.approx(4.0)
     assert _ground_angle_deg(s.camera, walk_direction(walk)) == pytest.approx(90.0)

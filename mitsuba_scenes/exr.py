@@ -148,7 +148,9 @@ def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str
             raise ValueError(f"attributes must not set the structural EXR attribute {key!r} "
                              f"(reserved: {', '.join(_RESERVED)})")
         header[key] = np.ascontiguousarray(value) if isinstance(value, np.ndarray) else value
-    return atomic_write(path, lambda tmp: OpenEXR.File(header, channels).write(tmp), overwrite=overwrite)
+    threads = OpenEXR.global_thread_count()  # use the OpenEXR pool if the caller enabled it
+    return atomic_write(path, lambda tmp: OpenEXR.File(header, channels, num_threads=threads).write(tmp),
+                        overwrite=overwrite)
 
 
 def atomic_write(path, save: Callable[[str], object], *, overwrite: bool = False) -> Path:

@@ -40,9 +40,10 @@ PREVIEW_NAMES: dict[str, str] = {"preview": "preview.png", "gif": "sequence.gif"
 #: the animation stays small and quick to encode.
 GIF_MAX_WIDTH = 320
 
-#: Frames below which one process (Mitsuba's own 2 threads) beats a pool (process start-up ~1 s, measured
-#: with bench/render.py on the 2-core machine).
-_MIN_FRAMES_FOR_POOL = 16
+#: A pool pays off above about this many 640x480-frame equivalents of work: starting 2 spawn workers that
+#: import Mitsuba costs ~0.6 s, and 2 x 1-thread workers save ~30 ms per 640x480 frame over one process with
+#: Mitsuba's 2 threads (bench/render.py on the 2-core machine).
+_POOL_MIN_WORK = 30 * 640 * 480
 
 
 def frame_filename(frame: int, n_frames: int) -> str:
@@ -51,10 +52,10 @@ def frame_filename(frame: int, n_frames: int) -> str:
 
 
 def default_workers(n_frames: int, width: int, height: int) -> int:
-    """Worker processes that render ``n_frames`` fastest here: 1 (in-process, 2 drjit threads) for short
-    sequences, else one single-threaded worker per core (2 x 1 beats 1 x 2, notes §9b)."""
+    """Worker processes that render ``n_frames`` fastest here: 1 (in-process, drjit's threads) for little
+    work, else one single-threaded worker per core (2 x 1 beats 1 x 2 on this machine, notes §9b)."""
     cores = os.cpu_count() or 1
-    if cores < 2 or n_frames < _MIN_FRAMES_FOR_POOL:
+    if cores < 2 or n_frames * width * height < _POOL_MIN_WORK:
         return 1
     return min(cores, n_frames)
 
@@ -71,14 +72,13 @@ def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
     out = {}
     if not (depth or segment_ids):
         return out
-    hits = reference.render(scene, shadows=False)  # primary hits only: depth and ids need no shadow rays
+    distance, ids = reference.hits(scene)  # primary hits only: no shading, no shadow rays
     if depth:
         f = scene.camera.basis()[0]
         cos = scene.camera.rays() @ f
-        z = np.where(np.isfinite(hits.depth), hits.depth * cos, np.inf)
-        out["depth"] = z.astype(np.float32)
+        out["depth"] = np.where(np.isfinite(distance), distance * cos, np.inf).astype(np.float32)
     if segment_ids:
-        out["segment_id"] = (hits.segment_id.astype(np.int64) + 1).astype(np.uint32)
+        out["segment_id"] = (ids.astype(np.int64) + 1).astype(np.uint32)
     return out
 
 
@@ -116,11 +116,15 @@ def _init_worker() -> None:
 
 
 def _box_downscale(rgb: np.ndarray, factor: int) -> np.ndarray:
-    """Average ``factor`` x ``factor`` pixel blocks of a linear image (the ragged edge is cropped)."""
+    """Average ``factor`` x ``factor`` pixel blocks of a linear (H, W, 3) image (the ragged edge is cropped)."""
     if factor == 1:
         return rgb
-    h, w = (rgb.shape[0] // factor) * factor, (rgb.shape[1] // factor) * factor
-    return rgb[:h, :w].reshape(h // factor, factor, w // factor, factor, 3).mean(axis=(1, 3))
+    h, w = rgb.shape[0] // factor, rgb.shape[1] // factor
+    acc = np.zeros((h, w, 3), dtype=np.float32)
+    for dy in range(factor):  # strided sums: ~5x faster than reshape(...).mean() here
+        for dx in range(factor):
+            acc += rgb[dy:h * factor:factor, dx:w * factor:factor]
+    return acc * np.float32(1.0 / (factor * factor))
 
 
 def _render_job(job: _Job) -> _Result:
@@ -330,15 +334,22 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
 
             bar = tqdm(total=len(jobs), unit="frame", desc=f"render {out}", leave=True)
         if workers == 1:
+            import OpenEXR
+
             from .mitsuba import ensure_variant
 
             ensure_variant()
-            for k, job in enumerate(jobs):
-                results[k] = _render_job(job)
-                if bar is not None:
-                    bar.update(1)
-            if strobe is not None:
-                strobe_rgb = _render_strobe(strobe)
+            exr_threads = OpenEXR.global_thread_count()
+            OpenEXR.set_global_thread_count(os.cpu_count() or 1)  # ZIP-compress line blocks in parallel
+            try:
+                for k, job in enumerate(jobs):
+                    results[k] = _render_job(job)
+                    if bar is not None:
+                        bar.update(1)
+                if strobe is not None:
+                    strobe_rgb = _render_strobe(strobe)
+            finally:
+                OpenEXR.set_global_thread_count(exr_threads)
         else:
             import multiprocessing
 

@@ -24,6 +24,7 @@ rejects each for the right reason. On a failure, image, reference and error map 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -324,3 +325,33 @@ def test_ensure_variant_switches_back_to_scalar_rgb(mitsuba_variant):
 
     mitsuba_variant.set_variant("scalar_spectral")
     assert ensure_variant().variant() == "scalar_rgb"
+
+
+def _quaternion_xyzw(R: np.ndarray) -> list[float]:
+    w = math.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    x = math.copysign(math.sqrt(max(0.0, 1 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
+    return [x, y, z, w]
+
+
+def test_ellipsoids_plugin_is_not_exact(mitsuba_variant, base_case):
+    """Why instances: Mitsuba 3.9.1's ``ellipsoids`` shape (extent 1, same centres, semi-axes and rotations)
+    loses float32 precision at metre-scale semi-axes (notes section 0.1) and fails the comparison."""
+    from mitsuba_scenes.mitsuba import render_with_segment_ids, scene_dict_from, shape_ids
+
+    scene, _, _, ref = base_case
+    mi = mitsuba_variant
+    d = scene_dict_from(scene)
+    for k, key in enumerate(shape_ids(scene)[:scene.n_shapes]):
+        group = d.pop("grp" + key[3:])
+        d[key] = {"type": "ellipsoids", "extent": 1.0,
+                  "centers": mi.TensorXf(scene.centers[k:k + 1].astype(np.float32)),
+                  "scales": mi.TensorXf(scene.semi_axes[k:k + 1].astype(np.float32)),
+                  "quaternions": mi.TensorXf(np.array([_quaternion_xyzw(scene.rotations[k])], dtype=np.float32)),
+                  "bsdf": group["sphere"]["bsdf"]}
+    img, ids = render_with_segment_ids(scene, scene_dict=d)
+    # the same figure (conventions right: most pixels agree) with wrong silhouette pixels
+    assert np.mean(ids == ref.segment_id) > 0.98
+    cmp = compare(img, ids, ref)
+    assert not cmp.silhouettes_ok and not cmp.ok, cmp.summary()

@@ -346,10 +346,10 @@ class DHChain:
         idx = np.where(ok, choice, 0)
         q = np.take_along_axis(Qw, idx[:, :, None, None], axis=2)[:, :, 0, :]
         raw = np.take_along_axis(Q, idx[:, :, None, None], axis=2)[:, :, 0, :]
-        q = np.where(ok[..., None], q, np.nan)
         full = (self.limits[:, 1] - self.limits[:, 0]) >= TWO_PI - LIMIT_TOL_RAD
         if np.any(full):
             q[..., full] = self._unwrap_full(raw, ok, qp)[..., full]
+        q = np.where(ok[..., None], q, np.nan)
         return q.reshape(batch + (N, 6)), ok.reshape(batch + (N,))
 
     @staticmethod
@@ -590,7 +590,7 @@ def assemble_branches(cols, out: np.ndarray) -> None:
     """Write six joint arrays, each broadcastable to (n, 2, 2, 2), into out (n, 8, 6), branch 4 s + 2 e + w."""
     view = out.reshape(out.shape[0], 2, 2, 2, 6)
     for k, c in enumerate(cols):
-        view[..., k] = c
+        view[..., k] = np.where(c <= -np.pi, c + TWO_PI, c)   # atan2 may return -pi; the range is (-pi, pi]
 
 
 def elbow_angle(dist2: np.ndarray, L1: float, L2: float):

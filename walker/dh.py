@@ -550,6 +550,9 @@ def _follow_batched(choice, succ, adm, Q, qp):
 #: |cos| of the elbow/knee angle may exceed 1 by this much from rounding at full reach before a pose is
 #: declared unreachable (1e-12 in cos is ~1e-13 m of position at human limb lengths).
 REACH_TOL = 1e-12
+#: A decoupled point closer than this (metres) to the axis it must be rotated about counts as on the axis
+#: (the angle is then set by convention; the pose error this causes is below this distance).
+AXIS_TOL_M = 1e-12
 #: Below this |sin| of the middle angle, the outer two axes of a Z-X-Z-X-Z triple are treated as aligned.
 ALIGNED_TOL = 1e-12
 

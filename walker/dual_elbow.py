@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import check_shape
-from .dh import DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
+from .dh import AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
 
 __all__ = ["DualElbowChain", "dual_elbow"]
 
@@ -83,7 +83,7 @@ class DualElbowChain(DHChain):
         c4, s4 = elbow_angle(nxy * nxy + v * v, L1, L2)
         nan0 = 0.0 * c4                                              # NaN where out of reach, else 0
         sg = np.where(bx >= 0.0, 1.0, -1.0)
-        q6a = np.arctan2(-sg * by, sg * bx) + nan0                   # cos q6 >= 0
+        q6a = np.where(nxy > AXIS_TOL_M, np.arctan2(-sg * by, sg * bx), 0.0) + nan0   # cos q6 >= 0
         c6, s6 = np.cos(q6a), np.sin(q6a)
         sign = np.array([1.0, -1.0])                                 # e = 0, 1 and w = 0, 1
         u = sign * (sg * nxy)[..., None]                             # (..., w): x5 coordinate of B

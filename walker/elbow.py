@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import check_shape
-from .dh import DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
+from .dh import AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
 
 __all__ = ["ElbowChain", "elbow"]
 
@@ -81,7 +81,7 @@ class ElbowChain(DHChain):
         rxy = np.hypot(hx, hy)
         c3, s3 = elbow_angle(rxy * rxy + hz * hz, L1, L2)
         nan0 = 0.0 * c3                                              # NaN where out of reach, else 0
-        q1a = np.arctan2(hy, hx) + nan0
+        q1a = np.where(rxy > AXIS_TOL_M, np.arctan2(hy, hx), 0.0) + nan0   # H on z0: q1 = 0
         c1, s1 = np.cos(q1a), np.sin(q1a)
         q3a = np.arctan2(s3, c3)
         beta = np.arctan2(L2 * s3, L1 + L2 * c3)

@@ -68,19 +68,26 @@ def walk_direction(motion) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
+def _semi_axes_sq(motion) -> np.ndarray:
+    a = np.asarray(motion.semi_axes, dtype=np.float64)
+    return np.broadcast_to(a * a, motion.centers.shape)
+
+
 def figure_bounds(motion) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned bounds of the figure per frame: (lo, hi), each (F, 3) metres in {W}.
 
     Exact for ellipsoids: the half extent along world axis i is sqrt(sum_k (R_ik a_k)^2).
     """
-    a = motion.semi_axes if motion.semi_axes.ndim == 3 else motion.semi_axes[None]
-    half = np.sqrt(np.sum((motion.rotations * a[..., None, :]) ** 2, axis=-1))
+    R = motion.rotations
+    half = np.sqrt(np.einsum("fsij,fsij,fsj->fsi", R, R, _semi_axes_sq(motion)))
     return (motion.centers - half).min(axis=1), (motion.centers + half).max(axis=1)
 
 
 def figure_height(motion) -> float:
     """Highest point of the figure over the whole walk, metres above the floor (at least 0.1)."""
-    return max(float(figure_bounds(motion)[1][:, 2].max()), 0.1)
+    Rz = motion.rotations[:, :, 2, :]
+    top = motion.centers[..., 2] + np.sqrt(np.einsum("fsj,fsj,fsj->fs", Rz, Rz, _semi_axes_sq(motion)))
+    return max(float(top.max()), 0.1)
 
 
 def _eye_direction(direction: np.ndarray, azimuth_deg: float, elevation_deg: float) -> np.ndarray:
@@ -103,8 +110,8 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
     width, height : pixels.
     track : True: target above this frame's {B} origin; False: one fixed camera for the whole walk.
     distance_m : eye-target distance; default (tracking) so the figure height fills ``fill`` of the image
-        height, (fixed) the smallest distance at which every frame's figure bounding box lies inside the
-        central ``fill`` fraction (0.9 at least horizontally) of the image.
+        height, (fixed) the smallest distance at which the box bounding the figure over the whole walk lies
+        inside the central ``fill`` fraction (0.9 at least horizontally) of the image.
     fov_deg : horizontal field of view, degrees in (0, 180).
     azimuth_deg, elevation_deg : override the view's direction (degrees; elevation in [-89, 89]).
     fill : in (0, 1].
@@ -130,12 +137,13 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
     direction = walk_direction(motion)
     height_m = figure_height(motion)
     eye_dir = _eye_direction(direction, az, el)
-    origins = motion.body[:, :3, 3]
     if track:
-        target = np.array([origins[frame, 0], origins[frame, 1], 0.5 * height_m])
+        origin = motion.body[frame, :3, 3]
+        target = np.array([origin[0], origin[1], 0.5 * height_m])
     else:
         lo, hi = figure_bounds(motion)
-        mid = 0.5 * (lo.min(axis=0) + hi.max(axis=0))
+        walk_lo, walk_hi = lo.min(axis=0), hi.max(axis=0)
+        mid = 0.5 * (walk_lo + walk_hi)
         target = np.array([mid[0], mid[1], 0.5 * height_m])
 
     def make(dist: float) -> Camera:
@@ -143,34 +151,22 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
 
     if distance_m is not None:
         return make(check_range(distance_m, 0.0, 1e5, "distance_m", unit="m", lo_open=True))
-    ty = math.tan(math.radians(fov) / 2.0) * height / width
+    tx = math.tan(math.radians(fov) / 2.0)
+    ty = tx * height / width
     dist = height_m / (2.0 * fill * ty)
     if track:
         return make(dist)
-    lo, hi = figure_bounds(motion)
-    corners = np.where(_CORNER_BITS[None], hi[:, None, :], lo[:, None, :]).reshape(-1, 3)
-    fill_x = max(fill, 0.9)
-    if not _fits(make(dist), corners, fill_x, fill):
-        lo_d, hi_d = dist, dist * 2.0
-        for _ in range(60):
-            if _fits(make(hi_d), corners, fill_x, fill):
-                break
-            lo_d, hi_d = hi_d, hi_d * 2.0
-        for _ in range(40):
-            mid_d = 0.5 * (lo_d + hi_d)
-            lo_d, hi_d = (lo_d, mid_d) if _fits(make(mid_d), corners, fill_x, fill) else (mid_d, hi_d)
-        dist = hi_d
-    return make(dist)
-
-
-def _fits(camera: Camera, points: np.ndarray, fill_x: float, fill_y: float) -> bool:
-    """All ``points`` (P, 3) in front of the near plane and inside [-fill_x, fill_x] x [-fill_y, fill_y] NDC."""
-    xy, depth = camera.project(points)
-    if np.any(depth <= camera.near_clip):
-        return False
-    u = xy[:, 0] / camera.width * 2.0 - 1.0
-    v = xy[:, 1] / camera.height * 2.0 - 1.0
-    return bool(np.all(np.abs(u) <= fill_x) and np.all(np.abs(v) <= fill_y))
+    # The eye moves along eye_dir, so the camera axes are fixed: a corner q (relative to the target) has
+    # depth q.f + dist and NDC x = (q.r) / (depth tx); solve |NDC| <= fill for the smallest dist.
+    f = -eye_dir
+    r = np.cross(f, _Z)
+    r /= np.linalg.norm(r)
+    v = np.cross(r, f)
+    q = np.where(_CORNER_BITS, walk_hi, walk_lo) - target
+    qf = q @ f
+    need = np.maximum(np.abs(q @ r) / (max(fill, 0.9) * tx), np.abs(q @ v) / (fill * ty)) - qf
+    need = np.maximum(need, 1.001 * near_clip - qf)
+    return make(max(dist, float(need.max())))
 
 
 def camera_for(motion, frame: int, view, width: int, height: int, **options) -> tuple[Camera, str]:

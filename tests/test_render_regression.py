@@ -283,6 +283,8 @@ def test_scene_dict_contract(mitsuba_variant, walk):
     assert d["integrator"] == {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
     sensor = d["sensor"]
     assert (sensor["type"], sensor["fov_axis"], sensor["fov"]) == ("perspective", "x", scene.camera.fov_deg)
+    assert sensor["near_clip"] == scene.camera.near_clip
+    assert (sensor["film"]["width"], sensor["film"]["height"]) == (48, 36)
     assert sensor["sampler"] == {"type": "stratified", "sample_count": 1, "jitter": False}
     assert sensor["film"]["rfilter"] == {"type": "box"} and sensor["film"]["component_format"] == "float32"
     assert mitsuba_variant.variant() == "scalar_rgb"

@@ -23,7 +23,7 @@ from typing import Sequence
 
 import numpy as np
 
-from walker._validation import check_int
+from walker._validation import check_int, check_range
 
 from .exr import camera_attributes, check_compression, check_writable_target, write_exr
 from .preview import to_srgb8, write_gif, write_png
@@ -142,6 +142,38 @@ def _render_job(job: _Job) -> _Result:
     thumb = None if job.thumb_factor is None else to_srgb8(_box_downscale(rgb, job.thumb_factor))
     t4 = time.perf_counter()
     return _Result(job.path, thumb, full, {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3})
+
+
+def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, bar) -> np.ndarray | None:
+    """Render ``jobs`` in a spawn pool, filling ``results`` in place; return the strobe image (or None).
+
+    On the first failure the queued jobs are cancelled; jobs that still finished are recorded in
+    ``results`` (so the caller can remove their files) before the error propagates.
+    """
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx, initializer=_init_worker)
+    futures = {}
+    try:
+        futures = {pool.submit(_render_job, job): k for k, job in enumerate(jobs)}
+        strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
+            for fut in done:
+                results[futures[fut]] = fut.result()
+                if bar is not None:
+                    bar.update(1)
+        return None if strobe_future is None else strobe_future.result()
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        for fut, k in futures.items():
+            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                results[k] = fut.result()
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 def _render_strobe(scene: FrameScene) -> np.ndarray:
@@ -267,7 +299,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     ------
     ValueError for bad parameters (naming them); FileExistsError for an existing output without
     ``overwrite``; PermissionError / NotADirectoryError for an unusable ``out_dir``. All are raised before
-    any rendering; if rendering fails midway, the files this call created are removed.
+    any rendering; if rendering fails midway, the files this call created are removed again.
     """
     t_start = time.perf_counter()
     if isinstance(view, Path):
@@ -280,6 +312,11 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     height = check_int(height, 1, "height", 16384)
     strobe_poses = check_int(strobe_poses, 1, "strobe_poses")
     check_compression(compression)
+    if gif_fps is None:
+        dt = float(np.median(np.diff(motion.times))) if motion.n_frames > 1 else 0.0
+        fps = min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
+    else:
+        fps = check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True)
     out = _check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
     if workers is None:
@@ -324,8 +361,8 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
                  depth, segment_ids, overwrite, thumb_factor, compression, preview and k == mid)
             for k, (fs, p) in enumerate(zip(scenes, paths))]
 
-    created = [p for p in [*paths, *preview_paths.values()] if not p.exists()]
     results: list[_Result | None] = [None] * len(jobs)
+    previews_written: list[Path] = []
     strobe_rgb = None
     bar = None
     try:
@@ -351,37 +388,19 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
             finally:
                 OpenEXR.set_global_thread_count(exr_threads)
         else:
-            import multiprocessing
-
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx,
-                                     initializer=_init_worker) as pool:
-                futures = {pool.submit(_render_job, job): k for k, job in enumerate(jobs)}
-                strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
-                pending = set(futures)
-                while pending:
-                    done, pending = wait(pending, return_when=FIRST_EXCEPTION)
-                    for fut in done:
-                        results[futures[fut]] = fut.result()
-                        if bar is not None:
-                            bar.update(1)
-                if strobe_future is not None:
-                    strobe_rgb = strobe_future.result()
+            strobe_rgb = _run_pool(jobs, strobe, workers, results, bar)
         t_render = time.perf_counter()
-        written = [Path(r.path) for r in results]
         if preview:
-            write_png(preview_paths["preview"], results[mid].full, overwrite=overwrite)
-            fps = gif_fps
-            if fps is None:
-                dt = float(np.median(np.diff(motion.times))) if motion.n_frames > 1 else 0.04
-                fps = min(50.0, max(1.0, 1.0 / dt if dt > 0 else 25.0))
-            write_gif(preview_paths["gif"], [r.thumb for r in results], fps=fps, max_width=None,
-                      overwrite=overwrite)
-            write_png(preview_paths["strobe"], strobe_rgb, overwrite=overwrite)
-            written += list(preview_paths.values())
+            previews_written.append(write_png(preview_paths["preview"], results[mid].full, overwrite=overwrite))
+            previews_written.append(write_gif(preview_paths["gif"], [r.thumb for r in results], fps=fps,
+                                              max_width=None, overwrite=overwrite))
+            previews_written.append(write_png(preview_paths["strobe"], strobe_rgb, overwrite=overwrite))
     except BaseException:
-        for p in created:
-            p.unlink(missing_ok=True)
+        # remove the files this call created; a file it replaced (overwrite=True) is complete and stays
+        before = set(existing)
+        for p in [Path(r.path) for r in results if r is not None] + previews_written:
+            if p not in before:
+                p.unlink(missing_ok=True)
         raise
     finally:
         if bar is not None:
@@ -397,4 +416,4 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
             "workers": workers,
             **{f"sum_{k}": float(sum(s[k] for s in per)) for k in per[0]},
         })
-    return written
+    return [Path(r.path) for r in results] + previews_written

@@ -590,10 +590,27 @@ def decompose_zpzpz(m00, m10, m20, m02, m12, m22):
 
 
 def assemble_branches(cols, out: np.ndarray) -> None:
-    """Write six joint arrays, each broadcastable to (n, 2, 2, 2), into out (n, 8, 6), branch 4 s + 2 e + w."""
-    view = out.reshape(out.shape[0], 2, 2, 2, 6)
+    """Write six joint arrays, each broadcastable to (2, 2, 2, n) = (s, e, w, pose), into out (n, 8, 6).
+
+    Branch index 4 s + 2 e + w. Values of -pi (atan2 of a negative zero) are mapped to pi.
+    """
+    n = out.shape[0]
+    G = np.empty((6, 2, 2, 2, n))
     for k, c in enumerate(cols):
-        view[..., k] = np.where(c <= -np.pi, c + TWO_PI, c)   # atan2 may return -pi; the range is (-pi, pi]
+        G[k] = np.where(c <= -np.pi, c + TWO_PI, c)
+    out[...] = G.reshape(6, 8, n).transpose(2, 1, 0)
+
+
+def pose_columns(T: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The 12 entries r00 r01 r02 px r10 r11 r12 py r20 r21 r22 pz of poses T (n, 4, 4), each a contiguous (n,)."""
+    return tuple(np.ascontiguousarray(T.reshape(T.shape[0], 16)[:, :12].T))
+
+
+def unit_or_x(x: np.ndarray, y: np.ndarray, norm: np.ndarray, tol: float):
+    """(x, y) / norm, or (1, 0) where norm <= tol (the angle convention on a singular axis)."""
+    small = norm <= tol
+    inv = 1.0 / np.where(small, 1.0, norm)
+    return np.where(small, 1.0, x * inv), np.where(small, 0.0, y * inv)
 
 
 def elbow_angle(dist2: np.ndarray, L1: float, L2: float):

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import check_shape
-from .dh import AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
+from .dh import (AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, pose_columns,
+                 unit_or_x, wrap_near)
 
 __all__ = ["DualElbowChain", "dual_elbow"]
 
@@ -74,46 +75,51 @@ class DualElbowChain(DHChain):
         return super().ik(T)
 
     def _ik_kernel(self, T: np.ndarray, out: np.ndarray) -> None:
-        """``ik`` on validated (n, 4, 4) poses, written into out (n, 8, 6)."""
+        """``ik`` on validated (n, 4, 4) poses, written into out (n, 8, 6).
+
+        Works on contiguous (n,) columns with the branch axes leading, (e, w, n), and forms the cosines
+        and sines of sums of angles algebraically, so the only transcendental calls are the output atan2s.
+        """
         L1, L2, L3 = self.L1, self.L2, self.L3
-        R = T[..., :3, :3]
-        b = -np.einsum("...ji,...j->...i", R, T[..., :3, 3])           # hip centre B in frame 6
-        bx, by, v = b[..., 0], b[..., 1], b[..., 2] + L3
-        nxy = np.hypot(bx, by)
-        c4, s4 = elbow_angle(nxy * nxy + v * v, L1, L2)
+        r00, r01, r02, px, r10, r11, r12, py, r20, r21, r22, pz = pose_columns(T)
+        bx = -(r00 * px + r10 * py + r20 * pz)                       # hip centre B in frame 6: -R^T p
+        by = -(r01 * px + r11 * py + r21 * pz)
+        v = L3 - (r02 * px + r12 * py + r22 * pz)                    # ... in frame 5 axes: z + L3
+        nxy = np.sqrt(bx * bx + by * by)
+        d2 = nxy * nxy + v * v
+        c4, s4 = elbow_angle(d2, L1, L2)
         nan0 = 0.0 * c4                                              # NaN where out of reach, else 0
         sg = np.where(bx >= 0.0, 1.0, -1.0)
-        q6a = np.where(nxy > AXIS_TOL_M, np.arctan2(-sg * by, sg * bx), 0.0) + nan0   # cos q6 >= 0
-        c6, s6 = np.cos(q6a), np.sin(q6a)
-        sign = np.array([1.0, -1.0])                                 # e = 0, 1 and w = 0, 1
-        u = sign * (sg * nxy)[..., None]                             # (..., w): x5 coordinate of B
+        c6, s6 = unit_or_x(sg * bx, -sg * by, nxy, AXIS_TOL_M)       # cos q6 >= 0; B on z5: q6 = 0
+        q6a = np.arctan2(s6, c6) + nan0
         q4a = np.arctan2(s4, c4)
-        q4 = np.stack([q4a, wrap_near(-q4a)], axis=-1)               # (..., e)
-        q6 = np.stack([q6a, flip_pi(q6a)], axis=-1)                  # (..., w)
-        gam = np.arctan2(sign * (L1 * s4)[..., None], (-L1 * c4 - L2)[..., None])      # (..., e)
-        q5 = wrap_near(gam[..., :, None] - np.arctan2(v[..., None], u)[..., None, :])  # (..., e, w)
-        psi = q4[..., :, None] + q5
-        cp, sp = np.cos(psi), np.sin(psi)
-        # M = R R36^T with R36 = Rz(q4 + q5) Rx(-pi/2) Rz(q6); its first and third columns are
-        # M[:, 0] = cp g - sp R[:, 2] and M[:, 2] = k, with g = c6 R[:, 0] - s6 R[:, 1] and
-        # k = -s6 R[:, 0] - c6 R[:, 1]; g and k change sign with the flip w.
-        Rc0, Rc1, Rc2 = R[..., :, 0], R[..., :, 1], R[..., :, 2]
-        g = c6[..., None] * Rc0 - s6[..., None] * Rc1
-        k = -s6[..., None] * Rc0 - c6[..., None] * Rc1
-        sw = sign                                                    # (w,)
-        m00 = cp * (sw * g[..., 0, None, None]) - sp * Rc2[..., 0, None, None]
-        m10 = cp * (sw * g[..., 1, None, None]) - sp * Rc2[..., 1, None, None]
-        m20 = cp * (sw * g[..., 2, None, None]) - sp * Rc2[..., 2, None, None]
-        m02 = sw * k[..., 0, None, None]
-        m12 = sw * k[..., 1, None, None]
-        m22 = sw * k[..., 2, None, None]
-        q1, q2, q3 = decompose_zpzpz(m00, m10, m20, m02, m12, m22)   # (..., e, w), sin q2 >= 0
-        q1 = q1 + nan0[..., None, None]
+        r = np.sqrt(d2)
+        sgn = np.array([1.0, -1.0])[:, None, None]                   # leading branch axis: +-1
+        # Rz(q6) (b + L3 z) = (u, 0, v) with u = +-sg nxy (w); (u, v) = Rz(-q5) (X, Y) where
+        # (X, Y) = (-L1 c4 - L2, L1 s4) is B in frame 4: q5 = gamma_e - delta_w, gamma = atan2(Y, X),
+        # delta = atan2(v, u); then q4 + q5 by the angle-sum formulas.
+        cg, sg_ = unit_or_x(-L1 * c4 - L2, L1 * s4, r, AXIS_TOL_M)
+        cd, sd = unit_or_x(sg * nxy, v, r, AXIS_TOL_M)
+        sg_e = sgn * sg_                                             # (e, 1, n)
+        s4_e = sgn * s4
+        cd_w = np.swapaxes(sgn, 0, 1) * cd                           # (1, w, n)
+        cq5 = cg * cd_w + sg_e * sd                                  # (e, w, n)
+        sq5 = sg_e * cd_w - cg * sd
+        cp = c4 * cq5 - s4_e * sq5                                   # cos(q4 + q5)
+        sp = s4_e * cq5 + c4 * sq5
+        # M = R R36^T, R36 = Rz(q4 + q5) Rx(-pi/2) Rz(q6): first column cp g - sp R[:, 2], third column k,
+        # with g = c6 R[:, 0] - s6 R[:, 1], k = -s6 R[:, 0] - c6 R[:, 1] (both change sign with w).
+        sw = np.swapaxes(sgn, 0, 1)
+        g0, g1, g2 = (sw * (c6 * r00 - s6 * r01), sw * (c6 * r10 - s6 * r11), sw * (c6 * r20 - s6 * r21))
+        k0, k1, k2 = (sw * (-s6 * r00 - c6 * r01), sw * (-s6 * r10 - c6 * r11), sw * (-s6 * r20 - c6 * r21))
+        q1, q2, q3 = decompose_zpzpz(cp * g0 - sp * r02, cp * g1 - sp * r12, cp * g2 - sp * r22,
+                                     k0, k1, k2)                     # (e, w, n), sin q2 >= 0
+        q1, q2 = q1 + nan0, q2 + nan0
         assemble_branches((
-            np.stack([q1, flip_pi(q1)], axis=-3),
-            np.stack([q2, wrap_near(-q2)], axis=-3),
-            np.stack([q3, flip_pi(q3)], axis=-3),
-            q4[..., None, :, None], q5[..., None, :, :], q6[..., None, None, :],
+            np.stack([q1, flip_pi(q1)]), np.stack([q2, wrap_near(-q2)]), np.stack([q3, flip_pi(q3)]),
+            np.stack([q4a, wrap_near(-q4a)])[None, :, None, :],
+            np.arctan2(sq5, cq5)[None],
+            np.stack([q6a, flip_pi(q6a)])[None, None, :, :],
         ), out)
 
     position_joints = (3, 4, 5)

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import check_shape
-from .dh import AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, wrap_near
+from .dh import (AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, pose_columns,
+                 unit_or_x, wrap_near)
 
 __all__ = ["ElbowChain", "elbow"]
 
@@ -73,44 +74,51 @@ class ElbowChain(DHChain):
         return super().ik(T)
 
     def _ik_kernel(self, T: np.ndarray, out: np.ndarray) -> None:
-        """``ik`` on validated (n, 4, 4) poses, written into out (n, 8, 6)."""
+        """``ik`` on validated (n, 4, 4) poses, written into out (n, 8, 6).
+
+        Works on contiguous (n,) columns with the branch axes leading, (s, e, n), and forms the cosines
+        and sines of sums of angles algebraically, so the only transcendental calls are the output atan2s.
+        """
         L1, L2, L3 = self.L1, self.L2, self.L3
-        R = T[..., :3, :3]
-        H = T[..., :3, 3] - L3 * R[..., :, 2]                       # wrist centre, base frame
-        hx, hy, hz = H[..., 0], H[..., 1], H[..., 2]
-        rxy = np.hypot(hx, hy)
-        c3, s3 = elbow_angle(rxy * rxy + hz * hz, L1, L2)
+        r00, r01, r02, px, r10, r11, r12, py, r20, r21, r22, pz = pose_columns(T)
+        hx, hy, hz = px - L3 * r02, py - L3 * r12, pz - L3 * r22      # wrist centre H, base frame
+        rxy = np.sqrt(hx * hx + hy * hy)
+        d2 = rxy * rxy + hz * hz
+        c3, s3 = elbow_angle(d2, L1, L2)
         nan0 = 0.0 * c3                                              # NaN where out of reach, else 0
-        q1a = np.where(rxy > AXIS_TOL_M, np.arctan2(hy, hx), 0.0) + nan0   # H on z0: q1 = 0
-        c1, s1 = np.cos(q1a), np.sin(q1a)
+        c1, s1 = unit_or_x(hx, hy, rxy, AXIS_TOL_M)                  # H on z0: q1 = 0 by convention
+        q1a = np.arctan2(s1, c1) + nan0
         q3a = np.arctan2(s3, c3)
-        beta = np.arctan2(L2 * s3, L1 + L2 * c3)
-        sign = np.array([1.0, -1.0])                                 # s = 0, 1 (H . x1 = +-rxy) and e = 0, 1
-        alpha = np.arctan2(-hz[..., None], sign * rxy[..., None])    # (..., s)
-        q1 = np.stack([q1a, flip_pi(q1a)], axis=-1)                  # (..., s)
-        q3 = np.stack([q3a, wrap_near(-q3a)], axis=-1)               # (..., e)
-        q2 = wrap_near(alpha[..., :, None] - sign * beta[..., None, None])   # (..., s, e)
-        phi = q2 + q3[..., None, :]
-        cp, sp = np.cos(phi), np.sin(phi)
-        # M = R03^T R with R03 = Rz(q1) Rx(-pi/2) Rz(q2 + q3); rows of M: x3.R, y3.R, z3.R where
-        # x3 = cp x1 - sp(-z0)... written with u = c1 R0 + s1 R1, w = -s1 R0 + c1 R1 (R_i = row i of R).
-        R0, R1, R2 = R[..., 0, :], R[..., 1, :], R[..., 2, :]
-        u = c1[..., None] * R0 + s1[..., None] * R1
-        w = c1[..., None] * R1 - s1[..., None] * R0
-        su = sign[:, None]                                           # (s, 1): u, w change sign with s
-        m02 = cp * (su * u[..., 2, None, None]) - sp * R2[..., 2, None, None]
-        m12 = -sp * (su * u[..., 2, None, None]) - cp * R2[..., 2, None, None]
-        m22 = su * w[..., 2, None, None]
-        m00 = cp * (su * u[..., 0, None, None]) - sp * R2[..., 0, None, None]
-        m10 = -sp * (su * u[..., 0, None, None]) - cp * R2[..., 0, None, None]
-        m20 = su * w[..., 0, None, None]
-        q4, q5, q6 = decompose_zpzpz(m00, m10, m20, m02, m12, m22)   # (..., s, e), sin q5 >= 0
-        q4 = q4 + nan0[..., None, None]
+        r = np.sqrt(d2)
+        # alpha_s = atan2(-hz, +-rxy) (direction of H in the arm plane), beta_e = atan2(+-L2 s3, L1 + L2 c3)
+        # (elbow offset); q2 = alpha - beta and q2 + q3 via the angle-sum formulas.
+        ca, sa = unit_or_x(rxy, -hz, r, AXIS_TOL_M)
+        cb, sb = unit_or_x(L1 + L2 * c3, L2 * s3, r, AXIS_TOL_M)
+        sgn = np.array([1.0, -1.0])[:, None, None]                   # leading branch axis: +-1
+        ca_s = sgn * ca                                              # (s, 1, n)
+        sb_e = np.swapaxes(sgn, 0, 1) * sb                           # (1, e, n)
+        s3_e = np.swapaxes(sgn, 0, 1) * s3
+        cq2 = ca_s * cb + sa * sb_e                                  # (s, e, n)
+        sq2 = sa * cb - ca_s * sb_e
+        cp = cq2 * c3 - sq2 * s3_e                                   # cos(q2 + q3)
+        sp = sq2 * c3 + cq2 * s3_e
+        # M = R03^T R, R03 = Rz(q1) Rx(-pi/2) Rz(q2 + q3): with u = c1 R0 + s1 R1, w = c1 R1 - s1 R0 (rows
+        # R_i of R; both change sign with s) its first column is (cp u0 - sp r20, -sp u0 - cp r20, w0) and
+        # its third (cp u2 - sp r22, -sp u2 - cp r22, w2).
+        u0 = sgn * (c1 * r00 + s1 * r10)
+        u2 = sgn * (c1 * r02 + s1 * r12)
+        w0 = sgn * (c1 * r10 - s1 * r00)
+        w2 = sgn * (c1 * r12 - s1 * r02)
+        q4, q5, q6 = decompose_zpzpz(cp * u0 - sp * r20, -sp * u0 - cp * r20, w0,
+                                     cp * u2 - sp * r22, -sp * u2 - cp * r22, w2)   # (s, e, n), sin q5 >= 0
+        q4 = q4 + nan0
         assemble_branches((
-            q1[..., :, None, None], q2[..., None], q3[..., None, :, None],
-            np.stack([q4, flip_pi(q4)], axis=-1),
-            np.stack([q5, wrap_near(-q5)], axis=-1),
-            np.stack([q6, flip_pi(q6)], axis=-1),
+            np.stack([q1a, flip_pi(q1a)])[:, None, None, :],
+            np.arctan2(sq2, cq2)[:, :, None, :],
+            np.stack([q3a, wrap_near(-q3a)])[None, :, None, :],
+            np.stack([q4, flip_pi(q4)], axis=2),
+            np.stack([q5, wrap_near(-q5)], axis=2),
+            np.stack([q6, flip_pi(q6)], axis=2),
         ), out)
 
     position_joints = (0, 1, 2)

@@ -1,0 +1,802 @@
+"""Task-level walking (Section 4): Boulic's global walking laws, foot and pelvis trajectories, limb IK.
+
+The gait is planned in Cartesian space (Sections 1, 4.2). Boulic, Magnenat-Thalmann & Thalmann (1990) give
+the cycle length and duration from the normalised speed, the stance and double-support durations, and the
+pelvis translations and rotations as functions of the normalised cycle time t in [0, 1) (t = 0 at the right
+heel strike). The formulas are restated from the transcriptions listed in ``../shared/notes/gait.md`` §1,
+with its known transcription bugs fixed (continuous amplitudes at rv = 0.5, the regime-c laws with rv - 1.3,
+the list amplitude 1.66 rv, Dc = RLc / rv). The feet get footprints on the floor and per-phase poses (the four
+phases of Section 4.1); the leg joints come from the dual-elbow chains' closed-form IK (``ik_nearest``), the
+arm joints from the elbow chains' IK on the hand arcs of Figure 10 (``walker.arms``).
+
+Sign conventions chosen here (the transcriptions' axes are not documented): the pelvis shifts over the
+stance leg, its forward speed is lowest at mid-stance (inverted pendulum), the hip of the swing leg turns
+forward (waist yaw > 0 at the right heel strike, so the right hip is forward), the thorax counter-rotates,
+the trunk leans forward by 0-2 A1, and the pelvis drops on the swing side (a roll of {B} about Bx).
+
+Units: metres, seconds, radians (degrees only inside the tabulated laws).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validation import check_int, check_range
+from .arms import arm_arcs, hand_targets
+from .body import HumanModel
+from .dh import wrap_angle
+from .motion import SEGMENTS, Motion
+from .path import Path
+
+__all__ = [
+    "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "speed_range", "cycle_laws", "pelvis_translation",
+    "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "walk",
+]
+
+#: The four leg phases of Section 4.1, in label order 0..3.
+PHASES = ("heel_strike", "foot_flat", "push_off", "swing")
+
+#: Normalised speeds rv = v / Ht (1/s) accepted by ``walk``: Boulic's regimes b and c (rv >= 0.5, where
+#: the laws do not depend on the low-speed regime a) up to 2.3, above which the stance leg of this model can
+#: no longer span a step with a bent knee (and the arm arc would exceed the paper's 30 deg).
+RV_RANGE = (0.5, 2.3)
+
+#: Least knee flexion anywhere in the walk (Boulic's knee never goes below 3 deg, gait.md §1.5).
+KNEE_MIN_FLEXION_RAD = np.deg2rad(4.0)
+
+#: Normalised time of foot flat (end of phase 0): Boulic's ankle control point at 8 % (gait.md §2.2).
+T_FOOT_FLAT = 0.08
+
+#: Phase at which the flat stance foot's ankle lies below the hip's mean track (places the footprints).
+T_OVER_ANKLE = 0.25
+
+#: Largest toe-up foot pitch at heel strike, radians.
+HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
+
+#: Horizontal lead of the hip over the flat foot's ankle at heel off, in units of Ht (~12 deg of shank lean).
+HEEL_OFF_LEAD = 0.2
+
+#: Half-width (cycles) of the smoothing that turns the legs' reach ceiling into the height of {B}.
+ENVELOPE_HALF_WIDTH = 0.02
+
+#: Foot pitch at toe-off (heel up, radians); clinical foot-floor angles at toe-off are 45-60 deg.
+TOE_OFF_PITCH_RAD = np.deg2rad(70.0)
+
+#: Least height (metres, at mid-swing; a sine bump along the swing) of the swing foot's lowest point
+#: per metre of stature: ~1.5 cm minimum toe clearance at 1.75 m.
+SWING_CLEARANCE_PER_M = 0.015 / 1.75
+
+#: Width (metres) of the soft saturation of the swing leg's hip-ankle distance below its reach.
+SWING_REACH_SOFT_M = 0.03
+
+#: Order n of the end-blending functions (1 - u)^n (1 + n u): how fast an end correction fades along the
+#: swing (n = 6: to 33 % at u = 0.3).
+BLEND_ORDER = 6
+
+_SWING_GRID = 48
+CEILING_OVERSAMPLING = 5  # fixed evaluation grid per swing for the clearance lift (independent of the sampling)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Boulic 1990 global laws
+# ---------------------------------------------------------------------------------------------------------
+def speed_range(model: HumanModel) -> tuple[float, float]:
+    """Walking speeds (m/s) accepted for ``model``: ``RV_RANGE`` times Ht = ``model.hip_height``."""
+    return RV_RANGE[0] * model.hip_height, RV_RANGE[1] * model.hip_height
+
+
+def cycle_laws(rv) -> dict[str, np.ndarray]:
+    """Boulic's spatio-temporal laws for normalised speed rv = v / Ht (1/s), vectorised.
+
+    Returns a dict of arrays: ``rel_stride`` RLc = 1.346 sqrt(rv) (stride / Ht), ``cycle_s`` Dc = RLc / rv,
+    ``stance_s`` Ds = 0.752 Dc - 0.143, ``swing_s`` Db = 0.248 Dc + 0.143, ``stance_fraction`` Ds / Dc (the
+    toe-off time), ``double_support_fraction`` 2 (Ds / Dc - 1/2) (both double supports together).
+    Source: gait.md §1.1 (C1, C3).
+    """
+    rv = np.asarray(rv, dtype=np.float64)
+    rel = 1.346 * np.sqrt(rv)
+    dc = rel / rv
+    ds = 0.752 * dc - 0.143
+    return {"rel_stride": rel, "cycle_s": dc, "stance_s": ds, "swing_s": 0.248 * dc + 0.143,
+            "stance_fraction": ds / dc, "double_support_fraction": 2.0 * (ds / dc - 0.5)}
+
+
+def pelvis_translation(t, rv) -> np.ndarray:
+    """Oscillations of the spine origin about uniform progression, (..., 3) = (forward, left, up), metres.
+
+    Boulic's laws (gait.md §1.3) with continuous amplitudes: up = -Av + Av sin 2pi(2t - 0.35), Av = 0.015 rv
+    (never above the mean height); left = Al sin 2pi(t - 0.1), Al = -0.032 (over the right leg at t = 0.35);
+    forward = Afb sin 2pi(2t + 2phi), phi = 0.625 - Ds/Dc, Afb = 0.021 (slowest at mid-stance). Below
+    rv = 0.5 the amplitudes follow the quadratic laws scaled to join continuously.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    rv = np.asarray(rv, dtype=np.float64)
+    low = np.minimum(rv, 0.5)
+    ramp = 4.0 * (low - low * low)  # 1 at rv >= 0.5, continuous quadratic below
+    av = 0.015 * rv
+    al = -0.032 * ramp
+    afb = 0.021 * ramp
+    phi = 0.625 - cycle_laws(rv)["stance_fraction"]
+    up = -av + av * np.sin(2 * np.pi * (2 * t - 0.35))
+    left = al * np.sin(2 * np.pi * (t - 0.1))
+    fwd = afb * np.sin(2 * np.pi * (2 * t + 2 * phi))
+    return np.stack(np.broadcast_arrays(fwd, left, up), axis=-1)
+
+
+def pelvis_rotation(t, rv) -> np.ndarray:
+    """Pelvis rotations (..., 3) = (torsion about z, forward tilt about y, list about x), radians.
+
+    torsion = 4 rv cos(2 pi t) deg (right hip forward at the right heel strike); tilt = A1 (1 - sin 2pi(2t -
+    0.1)) deg forward, A1 = 2 (8 rv - 8 rv^2 below rv = 0.5); list: piecewise cosines with breaks at 0, 0.15,
+    0.5, 0.65, peak 2 A2 = 3.32 rv deg, the swing side dropping (gait.md §1.4, C1/C3 amplitudes).
+    """
+    t = np.asarray(t, dtype=np.float64)
+    rv = np.asarray(rv, dtype=np.float64)
+    tt = np.mod(t, 1.0)
+    low = np.minimum(rv, 0.5)
+    a1 = np.where(rv >= 0.5, 2.0, 8.0 * low - 8.0 * low * low)
+    torsion = 4.0 * rv * np.cos(2 * np.pi * tt)
+    tilt = a1 * (1.0 - np.sin(2 * np.pi * (2 * tt - 0.1)))
+    a2 = 1.66 * rv
+    h = np.mod(tt, 0.5)  # the second half mirrors the first with the opposite sign
+    shape = np.where(h < 0.15, 1.0 - np.cos(np.pi * h / 0.15), 1.0 + np.cos(np.pi * (h - 0.15) / 0.35))
+    lst = np.where(tt < 0.5, -a2, a2) * shape
+    return np.deg2rad(np.stack(np.broadcast_arrays(torsion, tilt, lst), axis=-1))
+
+
+def pchip_periodic(x, y, t) -> np.ndarray:
+    """Periodic (period 1) shape-preserving cubic (Fritsch-Carlson PCHIP) through control points.
+
+    Parameters
+    ----------
+    x : (..., K) increasing abscissae spanning less than one period; y : (..., K) values; t : (...) where to
+        evaluate. Leading dimensions broadcast, so control points may vary per sample.
+
+    Returns
+    -------
+    (...) interpolated values. As in Boulic's implementations, the points are repeated at x - 1 and x + 1.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    shape = np.broadcast_shapes(t.shape, x.shape[:-1], y.shape[:-1])
+    x = np.broadcast_to(x, shape + x.shape[-1:])
+    y = np.broadcast_to(y, shape + y.shape[-1:])
+    t = np.broadcast_to(t, shape)
+    xe = np.concatenate([x - 1.0, x, x + 1.0], axis=-1)
+    ye = np.concatenate([y, y, y], axis=-1)
+    h = np.diff(xe, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a point repeated at x and x - 1: zero width
+        delta = np.diff(ye, axis=-1) / h
+    d = np.zeros_like(ye)
+    h0, h1 = h[..., :-1], h[..., 1:]
+    d0, d1 = delta[..., :-1], delta[..., 1:]
+    w1, w2 = 2 * h1 + h0, h1 + 2 * h0
+    same = (d0 * d1) > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        harm = (w1 + w2) / (w1 / d0 + w2 / d1)
+    d[..., 1:-1] = np.where(same, harm, 0.0)
+    tt = np.mod(t, 1.0)
+    # Interval index in the extended table: the last abscissa <= t.
+    idx = np.sum(xe <= tt[..., None], axis=-1) - 1
+    idx = np.clip(idx, 0, xe.shape[-1] - 2)
+    take = lambda a, i: np.take_along_axis(a, i[..., None], axis=-1)[..., 0]  # noqa: E731
+    xa, hh = take(xe, idx), take(h, idx)
+    ya, yb = take(ye, idx), take(ye, idx + 1)
+    da, db = take(d, idx), take(d, idx + 1)
+    s = (tt - xa) / hh
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * ya + (s3 - 2 * s2 + s) * hh * da + (-2 * s3 + 3 * s2) * yb
+            + (s3 - s2) * hh * db)
+
+
+def thorax_torsion(t, rv) -> np.ndarray:
+    """Thorax torsion about the vertical (radians), counter to the pelvis: periodic PCHIP through
+    (0.1, -4/3 rv), (0.4, 1.5 rv), (0.6, 4/3 rv), (0.9, -1.5 rv) degrees (gait.md §1.4, sign as the pelvis
+    torsion chosen here)."""
+    rv = np.asarray(rv, dtype=np.float64)
+    x = np.array([0.1, 0.4, 0.6, 0.9])
+    y = np.stack([-4 / 3 * rv, 1.5 * rv, 4 / 3 * rv, -1.5 * rv], axis=-1)
+    return np.deg2rad(pchip_periodic(x, y, t))
+
+
+def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
+    """Boulic's hip, knee and ankle flexion (..., 3), radians (+ flexion / dorsiflexion), regimes b and c.
+
+    Control points of gait.md §1.5 (u = (rv - 1.3)/1.7 for rv >= 1.3), periodic PCHIP. Used as the source of
+    the swing foot's path (their planar forward kinematics); the legs' joints themselves come from the IK.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    rv = np.asarray(rv, dtype=np.float64)
+    u = np.clip((rv - 1.3) / 1.7, 0.0, None)
+    one = np.ones_like(u)
+    hip = pchip_periodic(np.stack([-0.1 + 0.2 * u, 0.5 * one, 0.9 * one], -1),
+                         np.stack([25 + 5 * u, -15 * one, 25 + 6 * u], -1), t)
+    knee = pchip_periodic(np.stack([0.17 - 0.05 * u, 0.4 * one, 0.75 - 0.05 * u, 1 - 0.03 * u], -1),
+                          np.stack([3 + 22 * u, 3 * one, 70 - 5 * u, 3 + 3 * u], -1), t)
+    sf = np.broadcast_to(np.asarray(stance_fraction, dtype=np.float64), u.shape)
+    ankle = pchip_periodic(np.stack([0 * one, 0.08 * one, 0.5 - 0.1 * u, sf, 0.85 * one], -1),
+                           np.stack([-3 + 5 * u, -18 + 4 * u, 8 - 3 * u, -20 - 8 * u, -3 + 5 * u], -1), t)
+    return np.deg2rad(np.stack([hip, knee, ankle], axis=-1))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# small geometry helpers
+# ---------------------------------------------------------------------------------------------------------
+def _rot_z3(a):
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(np.shape(a) + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+def _rot_y3(a):
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(np.shape(a) + (3, 3))
+    R[..., 0, 0], R[..., 0, 2], R[..., 2, 0], R[..., 2, 2], R[..., 1, 1] = c, s, -s, c, 1.0
+    return R
+
+
+def _rot_x3(a):
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(np.shape(a) + (3, 3))
+    R[..., 1, 1], R[..., 1, 2], R[..., 2, 1], R[..., 2, 2], R[..., 0, 0] = c, -s, s, c, 1.0
+    return R
+
+
+def _pose(R, p):
+    T = np.zeros(np.broadcast_shapes(R.shape[:-2], p.shape[:-1]) + (4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = p
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def _inv(T):
+    R = np.swapaxes(T[..., :3, :3], -1, -2)
+    return _pose(R, -np.einsum("...ij,...j->...i", R, T[..., :3, 3]))
+
+
+def _hermite(u, p0, p1, m0, m1):
+    """C1 blend on u in [0, 1] with end values p0, p1 and end derivatives m0, m1 (d/du).
+
+    p0 (1 - S) + p1 S + m0 g(u) - m1 g(1 - u), with S the smoothstep and g(u) = u (1 - u)^4: the rate terms
+    act only near their own end (g peaks at 0.08 at u = 0.2), unlike the cubic Hermite basis, so a large
+    rate mismatch does not bend the middle of the curve. Trailing dimensions of p, m broadcast.
+    """
+    u = u[..., None] if np.ndim(p0) > np.ndim(u) else u
+    n = BLEND_ORDER
+    f0 = (1 - u) ** n * (1 + n * u)
+    f1 = u ** n * (1 + n * (1 - u))
+    g0 = u * (1 - u) ** n
+    g1 = (1 - u) * u ** n
+    return p0 * f0 + p1 * f1 + m0 * g0 - m1 * g1
+
+
+def lowest_point_z(centres, rotations, semi_axes) -> np.ndarray:
+    """Height of the lowest point of ellipsoids: z_c - sqrt(sum_k (R_zk a_k)^2), metres.
+
+    ``centres`` (..., 3), ``rotations`` (..., 3, 3) (columns = local axes in {W}), ``semi_axes`` (..., 3).
+    """
+    return centres[..., 2] - np.sqrt(np.sum((rotations[..., 2, :] * semi_axes) ** 2, axis=-1))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the planner
+# ---------------------------------------------------------------------------------------------------------
+class _Plan:
+    """Cartesian plan of one walk: body pose and foot poses as functions of the global gait phase.
+
+    The global phase ``phi`` counts right-leg cycles (phi = k at the k-th right heel strike); a foot's local
+    phase is phi (right) or phi - 1/2 (left), its cycle k = floor and normalised time t = local - k.
+    """
+
+    def __init__(self, model: HumanModel, path: Path, speed: float, steps: int):
+        self.model = model
+        self.path = path
+        self.speed = speed
+        self.Ht = model.hip_height
+        self.step_width = model.hip_width  # feet under the hip joint centres (gait.md §2.1: ~0.1 m)
+        c_F, a_F = model.foot_ellipsoid
+        self.c_F, self.a_F = np.asarray(c_F, float), np.asarray(a_F, float)
+        self.ankle_F = np.array([-(model.foot_length - model.heel_to_ankle), 0.0, model.ankle_height])
+        self._build_tables(steps)
+        self._build_roll_table()
+        self.height_fn = None  # phi -> height of {B} (metres); None: Boulic's vertical law about 0
+
+    # -- progression along the path ------------------------------------------------------------------
+    def _stride(self, v):
+        return cycle_laws(v / self.Ht)["rel_stride"] * self.Ht
+
+    def _build_tables(self, steps: int) -> None:
+        sp = self.path.speeds if self.path.speeds is not None else np.array([self.speed])
+        v_hi, v_lo = float(np.max(sp)), float(np.min(sp))
+        s_max = (steps / 2 + 3) * float(self._stride(v_hi)) + 2 * self.path.transition_m
+        s_min = -3 * float(self._stride(v_lo))
+        n = int(np.ceil((s_max - s_min) / 0.005)) + 1
+        s = np.linspace(s_min, s_max, n)
+        v = self.path.speed_at(s, self.speed)
+        i0 = int(np.searchsorted(s, 0.0))
+        s = np.insert(s, i0, 0.0) if s[i0] != 0.0 else s
+        v = self.path.speed_at(s, self.speed)
+        dphi = 1.0 / self._stride(v)
+        dtime = 1.0 / v
+        ds = np.diff(s)
+        phi = np.concatenate([[0.0], np.cumsum(0.5 * (dphi[1:] + dphi[:-1]) * ds)])
+        tim = np.concatenate([[0.0], np.cumsum(0.5 * (dtime[1:] + dtime[:-1]) * ds)])
+        i0 = int(np.searchsorted(s, 0.0))
+        self._s_tab, self._phi_tab, self._time_tab = s, phi - phi[i0], tim - tim[i0]
+        self._uniform = self.path.is_uniform
+        if self._uniform:  # exact linear progression (float-exact periodicity for the symmetry shortcut)
+            self._stride0 = float(self._stride(v[0]))
+
+    def s_of_phi(self, phi):
+        phi = np.asarray(phi, dtype=np.float64)
+        if self._uniform:
+            return phi * self._stride0
+        return np.interp(phi, self._phi_tab, self._s_tab)
+
+    def time_of_phi(self, phi):
+        phi = np.asarray(phi, dtype=np.float64)
+        if self._uniform:
+            return phi * float(cycle_laws(self.speed_at_phi(0.0) / self.Ht)["cycle_s"])
+        return np.interp(phi, self._phi_tab, self._time_tab)
+
+    def speed_at_phi(self, phi):
+        return self.path.speed_at(self.s_of_phi(phi), self.speed)
+
+    def rv_at_phi(self, phi):
+        return self.speed_at_phi(phi) / self.Ht
+
+    # -- body ----------------------------------------------------------------------------------------
+    def body(self, phi):
+        """T_B2W (..., 4, 4) (height: Boulic's vertical oscillation only), q_body (..., 3), heading (...)."""
+        phi = np.asarray(phi, dtype=np.float64)
+        t = np.mod(phi, 1.0)
+        rv = self.rv_at_phi(phi)
+        xy, psi = self.path.pose_at(self.s_of_phi(phi))
+        tr = pelvis_translation(t, rv)
+        rot = pelvis_rotation(t, rv)
+        fwd = np.stack([np.cos(psi), np.sin(psi)], -1)
+        left = np.stack([-np.sin(psi), np.cos(psi)], -1)
+        p = np.empty(phi.shape + (3,))
+        p[..., :2] = xy + tr[..., 0:1] * fwd + tr[..., 1:2] * left
+        p[..., 2] = tr[..., 2] if self.height_fn is None else self.height_fn(phi)
+        R = _rot_z3(psi) @ _rot_x3(rot[..., 2])
+        q_body = np.stack([rot[..., 0], rot[..., 1], thorax_torsion(t, rv) - rot[..., 0]], axis=-1)
+        return _pose(R, p), q_body, psi
+
+    # -- foot rolling on its ellipsoid ---------------------------------------------------------------
+    def _build_roll_table(self) -> None:
+        a, c = self.a_F[0], self.a_F[2]
+        p = np.linspace(-np.pi / 2, np.pi / 2, 4001)
+        rho = (a * c) ** 2 / (a * a * np.sin(p) ** 2 + c * c * np.cos(p) ** 2) ** 1.5
+        arc = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(p))])
+        self._roll_p, self._roll_s = p, arc - np.interp(0.0, p, arc)
+
+    def _rolled(self, contact_flat, psi, pitch, yaw=None):
+        """Foot pose T_F2W rolled without slip on its ellipsoid by ``pitch`` (toe down > 0) from flat.
+
+        ``contact_flat`` (..., 3) is the floor point under the ellipsoid when flat; psi the footprint's
+        heading (the rolling direction); ``yaw`` (default psi) the foot's heading, turned about the contact.
+        """
+        a = self.a_F
+        R = _rot_z3(psi if yaw is None else yaw) @ _rot_y3(pitch)
+        sp, cp = np.sin(pitch), np.cos(pitch)
+        h = np.sqrt((a[0] * sp) ** 2 + (a[2] * cp) ** 2)
+        e = np.stack([a[0] ** 2 * sp / h, 0 * sp, -(a[2] ** 2) * cp / h], -1)  # lowest point - centre, in {F}
+        roll = np.interp(pitch, self._roll_p, self._roll_s)
+        contact = contact_flat + roll[..., None] * np.stack([np.cos(psi), np.sin(psi), 0 * psi], -1)
+        origin = contact - np.einsum("...ij,...j->...i", R, self.c_F + e)
+        return _pose(R, origin)
+
+    # -- footprints and per-cycle parameters ---------------------------------------------------------
+    def cycle_params(self, side, k):
+        """Per-cycle parameters of a foot's cycle k (...): rv, toe-off time, heel-off time, heel-strike pitch."""
+        off = 0.0 if side == "right" else 0.5
+        rv = self.rv_at_phi(np.asarray(k, dtype=np.float64) + off + 0.5)
+        t_to = cycle_laws(rv)["stance_fraction"]
+        ang = sagittal_angles(0.0, rv, t_to)
+        # toe-up foot angle of Boulic's leg at heel strike, capped (clinical foot-floor angles 15-25 deg)
+        p_hs = np.minimum(ang[..., 0] - ang[..., 1] + ang[..., 2], HEEL_STRIKE_PITCH_MAX_RAD)
+        # Heel off once the hip is HEEL_OFF_LEAD x Ht ahead of the flat foot's ankle (earlier when faster),
+        # at the latest 1 - toe-off (phase 2 then centres on the other heel strike, Section 4.1).
+        t_ho = np.clip(T_OVER_ANKLE + HEEL_OFF_LEAD / cycle_laws(rv)["rel_stride"], T_FOOT_FLAT + 0.1, 1.0 - t_to)
+        return rv, t_to, t_ho, p_hs
+
+    def footprint(self, side, k):
+        """Flat-foot floor contact point (..., 3) and heading (...) of a foot's stance k."""
+        off = 0.0 if side == "right" else 0.5
+        sgn = -1.0 if side == "right" else 1.0
+        s = self.s_of_phi(np.asarray(k, dtype=np.float64) + off + T_OVER_ANKLE)
+        xy, psi = self.path.pose_at(s)
+        left = np.stack([-np.sin(psi), np.cos(psi)], -1)
+        ankle = xy + sgn * self.step_width / 2 * left
+        back = self.ankle_F[0] - self.c_F[0]  # ellipsoid centre relative to the ankle, along the foot
+        contact = np.zeros(np.shape(psi) + (3,))
+        contact[..., :2] = ankle - back * np.stack([np.cos(psi), np.sin(psi)], -1)
+        return contact, psi
+
+    def stance_pose(self, side, k, t):
+        """Foot pose T_F2W during stance k at normalised time t in [0, toe-off] (phases 0-2)."""
+        _, t_to, t_ho, p_hs = self.cycle_params(side, k)
+        contact, psi = self.footprint(side, k)
+        t = np.asarray(t, dtype=np.float64)
+        u0 = np.clip(1.0 - t / T_FOOT_FLAT, 0.0, 1.0)
+        u2 = np.clip((t - t_ho) / (t_to - t_ho), 0.0, None)
+        pitch = np.where(t < T_FOOT_FLAT, -p_hs * u0 * u0,
+                         np.where(t < t_ho, 0.0, TOE_OFF_PITCH_RAD * (u2 * (2.0 - u2)) ** 2))
+        # On a curve the foot pivots on its toe during push-off, turning towards the path's heading.
+        off = 0.0 if side == "right" else 0.5
+        _, heading = self.path.pose_at(self.s_of_phi(np.asarray(k, dtype=np.float64) + off + t))
+        pivot = np.where(t > t_ho, np.minimum(u2, 1.0) * (2.0 - np.minimum(u2, 1.0)), 0.0)
+        return self._rolled(contact, psi, pitch, psi + pivot * wrap_angle(heading - psi))
+
+    def _boulic_ankle(self, side, k, t):
+        """Boulic's leg by planar FK from ``body``'s hip: ankle point (..., 3), toe-down foot pitch, the hip
+        (..., 3), the body heading and Boulic's ankle flexion (radians)."""
+        rv, t_to, _, _ = self.cycle_params(side, k)
+        off = 0.0 if side == "right" else 0.5
+        phi = np.asarray(k, dtype=np.float64) + off + np.asarray(t, dtype=np.float64)
+        T_B2W, q_body, psi = self.body(phi)
+        hip = (T_B2W @ self.model.leg_base(side, q_body))[..., :3, 3]
+        ang = sagittal_angles(t, rv, t_to)
+        L1, L2 = self.model.thigh, self.model.shank
+        a_th, a_sh = ang[..., 0], ang[..., 0] - ang[..., 1]
+        fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
+        up = -L1 * np.cos(a_th) - L2 * np.cos(a_sh)
+        p = hip + np.stack([fwd * np.cos(psi), fwd * np.sin(psi), up], -1)
+        return p, -(a_sh + ang[..., 2]), hip, psi, ang[..., 2]
+
+    def _ankle_of(self, T):
+        return T[..., :3, 3] + np.einsum("...ij,...j->...i", T[..., :3, :3], self.ankle_F)
+
+    def _pitch_of(self, T):
+        # toe-down pitch of a foot frame with no roll: x_F = (cos psi cos p, sin psi cos p, -sin p)
+        return np.arcsin(np.clip(-T[..., 2, 0], -1.0, 1.0))
+
+    def _local(self, side, k, t, T_F2W):
+        """Ankle relative to the hip in the body heading frame (..., 3) = (forward, left, up), metres, and
+        the planar two-link angles (thigh from the vertical, knee flexion) of its sagittal part."""
+        off = 0.0 if side == "right" else 0.5
+        phi = np.asarray(k, dtype=np.float64) + off + np.asarray(t, dtype=np.float64)
+        T_B2W, q_body, psi = self.body(phi)
+        hip = (T_B2W @ self.model.leg_base(side, q_body))[..., :3, 3]
+        v = self._ankle_of(T_F2W) - hip
+        c, s_ = np.cos(psi), np.sin(psi)
+        loc = np.stack([c * v[..., 0] + s_ * v[..., 1], -s_ * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
+        return loc, self._planar_ik(loc[..., 0], loc[..., 2])
+
+    def _planar_ik(self, fwd, up):
+        L1, L2 = self.model.thigh, self.model.shank
+        d = np.minimum(np.hypot(fwd, up), L1 + L2)
+        alpha = np.arccos(np.clip((L1 * L1 + d * d - L2 * L2) / (2 * L1 * d), -1.0, 1.0))
+        a_th = np.arctan2(fwd, -up) + alpha
+        a_sh = np.arctan2(fwd - L1 * np.sin(a_th), -(up + L1 * np.cos(a_th)))
+        return np.stack([a_th, a_th - a_sh], -1)
+
+    def swing_pose(self, side, k, t, lift=None):
+        """Foot pose T_F2W during the swing from stance k to stance k + 1, t in [toe-off, 1].
+
+        In the body heading frame, the ankle follows the planar FK of Boulic's hip and knee flexion curves
+        (gait.md §1.5) from the hip, each corrected by a cubic Hermite term so the angles and their rates
+        match the stance poses at toe-off (u = 0) and heel strike (u = 1); the lateral offset is a Hermite
+        blend of the ends. The foot pitch gives Boulic's ankle flexion relative to that shank, with the same
+        kind of end correction; the heading blends between the footprints. ``lift`` (...) metres raises the
+        foot by lift * sin(pi u) for clearance.
+        """
+        k = np.asarray(k, dtype=np.float64)
+        t = np.asarray(t, dtype=np.float64)
+        k, t = np.broadcast_arrays(k, t)
+        rv, t_to, _, _ = self.cycle_params(side, k)
+        eps = 1e-5
+        dur = 1.0 - t_to
+        u = np.clip((t - t_to) / dur, 0.0, 1.0)
+        # stance ends (toe-off of stance k, heel strike of stance k + 1) and their rates d/du
+        te = np.stack([t_to, t_to - eps, 1.0 + 0 * k, 1.0 + eps + 0 * k], -1)
+        ke = np.stack([k, k, k + 1, k + 1], -1)
+        Te = self.stance_pose(side, ke, te - np.floor(te))
+        loc, ang = self._local(side, k[..., None] + 0 * te, te, Te)
+        pitch_e = self._pitch_of(Te)
+        d_du = dur[..., None] / eps
+        v0, v1 = loc[..., 0, :], loc[..., 2, :]
+        dv0, dv1 = (v0 - loc[..., 1, :]) * d_du, (loc[..., 3, :] - v1) * d_du
+        g0, g1 = ang[..., 0, :], ang[..., 2, :]
+        dg0, dg1 = (g0 - ang[..., 1, :]) * d_du, (ang[..., 3, :] - g1) * d_du
+        # Boulic's angles along the swing (index 0) and at its ends (1: toe-off, 2: +eps, 3: 1 - eps, 4: 1)
+        tb = np.stack([t_to + u * dur, t_to, t_to + eps, 1.0 - eps + 0 * k, 1.0 + 0 * k], -1)
+        sag = sagittal_angles(tb, rv[..., None], t_to[..., None])  # (..., 5, 3) hip, knee, ankle
+        bo = sag[..., :2]
+        db0 = (bo[..., 2, :] - bo[..., 1, :]) * d_du
+        db1 = (bo[..., 4, :] - bo[..., 3, :]) * d_du
+        corr = _hermite(u, g0 - bo[..., 1, :], g1 - bo[..., 4, :], dg0 - db0, dg1 - db1)
+        a_th = bo[..., 0, 0] + corr[..., 0]
+        knee = bo[..., 0, 1] + corr[..., 1]
+        a_sh = a_th - knee
+        L1, L2 = self.model.thigh, self.model.shank
+        fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
+        up = -L1 * np.cos(a_th) - L2 * np.cos(a_sh)
+        lat = _hermite(u, v0[..., 1], v1[..., 1], dv0[..., 1], dv1[..., 1])
+        # foot pitch (toe down) from Boulic's ankle flexion on this shank, corrected at the ends
+        ank = sag[..., 2]
+        raw = -(a_sh + ank[..., 0])
+        raw0 = -(g0[..., 0] - g0[..., 1] + ank[..., 1])
+        raw1 = -(g1[..., 0] - g1[..., 1] + ank[..., 4])
+        dr0 = -((dg0[..., 0] - dg0[..., 1]) + (ank[..., 2] - ank[..., 1]) * d_du[..., 0])
+        dr1 = -((dg1[..., 0] - dg1[..., 1]) + (ank[..., 4] - ank[..., 3]) * d_du[..., 0])
+        dP0 = (pitch_e[..., 0] - pitch_e[..., 1]) * d_du[..., 0]
+        dP1 = (pitch_e[..., 3] - pitch_e[..., 2]) * d_du[..., 0]
+        pitch = raw + _hermite(u, pitch_e[..., 0] - raw0, pitch_e[..., 2] - raw1, dP0 - dr0, dP1 - dr1)
+        # back to the world
+        off = 0.0 if side == "right" else 0.5
+        T_B2W, q_body, psi = self.body(k + off + t_to + u * dur)
+        hip = (T_B2W @ self.model.leg_base(side, q_body))[..., :3, 3]
+        c, s_ = np.cos(psi), np.sin(psi)
+        ankle = hip + np.stack([c * fwd - s_ * lat, s_ * fwd + c * lat, up], -1)
+        if lift is not None:
+            ankle = ankle + np.stack([0 * u, 0 * u, lift * np.sin(np.pi * u)], -1)
+        psi0 = np.arctan2(Te[..., 0, 1, 0], Te[..., 0, 0, 0])
+        psi1 = np.arctan2(Te[..., 2, 1, 0], Te[..., 2, 0, 0])
+        yaw = psi0 + wrap_angle(psi1 - psi0) * u * u * (3 - 2 * u)
+        R = _rot_z3(yaw) @ _rot_y3(pitch)
+        return _pose(R, ankle - np.einsum("...ij,...j->...i", R, self.ankle_F))
+
+    def swing_lift(self, side, k):
+        """Per swing (k (...)), the least lift (metres) that keeps the foot's lowest point above
+        ``SWING_CLEARANCE_PER_M * H * sin(pi u)``, evaluated on a fixed grid of the swing."""
+        k = np.asarray(k, dtype=np.float64)
+        _, t_to, _, _ = self.cycle_params(side, k)
+        u = np.linspace(0.0, 1.0, _SWING_GRID + 2)[1:-1]
+        kk = k[..., None] + 0 * u
+        tt = t_to[..., None] + u * (1.0 - t_to[..., None])
+        T = self.swing_pose(side, kk, tt)
+        z = self.foot_lowest(T)
+        b = np.sin(np.pi * u)
+        need = (SWING_CLEARANCE_PER_M * self.model.height * b - z) / b
+        return np.maximum(need.max(axis=-1), 0.0)
+
+    def foot_lowest(self, T_F2W):
+        R = T_F2W[..., :3, :3]
+        c = T_F2W[..., :3, 3] + np.einsum("...ij,...j->...i", R, self.c_F)
+        return lowest_point_z(c, R, self.a_F)
+
+    def stance_frames(self, side, phi):
+        """Stance foot poses T_F2W (..., 4, 4) at global phases and a mask (...) of the stance frames (the
+        pose at toe-off is repeated through the swing)."""
+        phi = np.asarray(phi, dtype=np.float64)
+        local = phi - (0.0 if side == "right" else 0.5)
+        k = np.floor(local)
+        t = local - k
+        _, t_to, _, _ = self.cycle_params(side, k)
+        return self.stance_pose(side, k, np.minimum(t, t_to)), t < t_to
+
+    def foot(self, side, phi):
+        """Foot poses T_F2W (..., 4, 4), phase labels (...) int and contact (...) bool at global phases."""
+        phi = np.asarray(phi, dtype=np.float64)
+        local = phi - (0.0 if side == "right" else 0.5)
+        k = np.floor(local)
+        t = local - k
+        _, t_to, t_ho, _ = self.cycle_params(side, k)
+        label = np.where(t < T_FOOT_FLAT, 0, np.where(t < t_ho, 1, np.where(t < t_to, 2, 3)))
+        ks = np.unique(k)
+        lifts = self.swing_lift(side, ks)
+        lift = lifts[np.searchsorted(ks, k)]
+        T = np.where((label < 3)[..., None, None], self.stance_pose(side, k, np.minimum(t, t_to)),
+                     self.swing_pose(side, k, np.maximum(t, t_to), lift))
+        return T, label, label < 3
+
+    def hip_ceiling(self, hips, ankles) -> np.ndarray:
+        """Per frame, the highest {B} height (metres, replacing the planned hip height) at which a hip at
+        ``hips`` (..., 3) reaches its ankle (..., 3) with the knee flexed by ``KNEE_MIN_FLEXION_RAD``; NaN
+        where the ankle is out of horizontal reach."""
+        L1, L2 = self.model.thigh, self.model.shank
+        reach = np.sqrt(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(KNEE_MIN_FLEXION_RAD))
+        d = ankles - hips
+        horiz2 = d[..., 0] ** 2 + d[..., 1] ** 2
+        with np.errstate(invalid="ignore"):
+            return d[..., 2] + np.sqrt(np.where(horiz2 < reach * reach, reach * reach - horiz2, np.nan))
+
+
+def _lower_envelope(g: np.ndarray, half_width: int, periodic: bool) -> np.ndarray:
+    """A smooth curve below ``g`` (F,): erosion (sliding minimum over +-2w samples), then two box averages
+    of +-w samples each. Every output sample is an average of minima over windows that contain it, so
+    out <= g exactly; the result is C1 between samples at the scale of w."""
+    w = max(int(half_width), 1)
+    n = len(g)
+    if periodic:
+        pad = np.concatenate([g[-2 * w:] if 2 * w <= n else np.resize(g, 2 * w), g,
+                              g[:2 * w] if 2 * w <= n else np.resize(g, 2 * w)])
+    else:
+        pad = np.concatenate([np.full(2 * w, np.inf), g, np.full(2 * w, np.inf)])
+    e = np.lib.stride_tricks.sliding_window_view(pad, 4 * w + 1).min(axis=-1)  # (n,)
+    for _ in range(2):
+        if periodic:
+            ep = np.concatenate([e[-w:] if w <= n else np.resize(e, w), e, e[:w] if w <= n else np.resize(e, w)])
+            c = np.concatenate([[0.0], np.cumsum(ep)])
+            e = (c[2 * w + 1:] - c[:-2 * w - 1]) / (2 * w + 1)
+        else:
+            c = np.concatenate([[0.0], np.cumsum(e)])
+            i = np.arange(n)
+            lo, hi = np.maximum(i - w, 0), np.minimum(i + w + 1, n)
+            e = (c[hi] - c[lo]) / (hi - lo)
+    return e
+
+
+# ---------------------------------------------------------------------------------------------------------
+# walk
+# ---------------------------------------------------------------------------------------------------------
+def _head_joints(R_back_W: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """Head (yaw, pitch, roll) with Rz Ry Rx = R_back^T Rz(psi): the head level, looking along the path."""
+    M = np.swapaxes(R_back_W, -1, -2) @ _rot_z3(psi)
+    yaw = np.arctan2(M[..., 1, 0], M[..., 0, 0])
+    pitch = np.arcsin(np.clip(-M[..., 2, 0], -1.0, 1.0))
+    roll = np.arctan2(M[..., 2, 1], M[..., 2, 2])
+    return np.stack([yaw, pitch, roll], axis=-1)
+
+
+def _solve(chain, T, q0, what: str) -> np.ndarray:
+    q, ok = chain.ik_nearest(T, q0)
+    if not np.all(ok):
+        i = int(np.argmin(ok))
+        raise ValueError(f"speed/path not feasible for this model: no admissible {what} IK solution at "
+                         f"sample {i} (joint limits or reach)")
+    return q
+
+
+def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, symmetric=None) -> Motion:
+    """Generate a walk: Boulic's laws planned in Cartesian space, limbs by closed-form IK (Section 4).
+
+    Parameters
+    ----------
+    model : HumanModel
+    speed : float
+        Walking speed in m/s, in ``speed_range(model)`` (normalised speed v / Ht in ``RV_RANGE``, Ht =
+        ``model.hip_height``, floor to hip joint centre). Used on the default path and on a path without
+        speeds; a path's own speeds take precedence (they are checked against the same range).
+    steps : int >= 1
+        Number of steps (half cycles). The walk starts at a right heel strike in steady gait.
+    samples_per_step : int >= 2
+        Frames per step; frames are uniform in gait phase, so one step is exactly ``samples_per_step``
+        frames (times are uniform too unless the speed changes). F = steps * samples_per_step + 1 frames
+        (the end frame, the heel strike closing the last step, is included).
+    path : Path, optional
+        Default: straight along +Wx from the origin.
+    symmetric : bool, optional
+        Solve only the right leg and arm and derive the left ones by the half-cycle shift and
+        ``mirror_joints`` (Sections 3.2, 3.3). Default: True exactly for uniform straight walking; True on
+        other paths raises ValueError (the symmetry does not hold there).
+
+    Returns
+    -------
+    Motion
+        ``meta`` holds speed_m_s, height_m, leg_height_m (Ht), rv, cycle_s, stride_m, step_m,
+        cadence_steps_per_min, stance_fraction, double_support_fraction, pelvis_height_m, symmetric,
+        uniform_time, steps, samples_per_step (cycle values at the start of the walk).
+
+    Raises
+    ------
+    ValueError
+        Naming ``model``, ``speed`` (with the allowed range in m/s), ``steps``, ``samples_per_step``,
+        ``path`` / ``speeds`` or ``symmetric``; or if a pose is infeasible for the model.
+    """
+    if not isinstance(model, HumanModel):
+        raise ValueError(f"model must be a walker.HumanModel, got {type(model).__name__}")
+    lo, hi = speed_range(model)
+    speed = check_range(speed, lo, hi, "speed", unit=f"m/s (rv {RV_RANGE[0]:g}-{RV_RANGE[1]:g} times "
+                        f"Ht = {model.hip_height:.3f} m for this model)")
+    steps = check_int(steps, 1, "steps", hi=100_000)
+    sps = check_int(samples_per_step, 2, "samples_per_step", hi=100_000)
+    if path is None:
+        path = Path.straight()
+    elif not isinstance(path, Path):
+        raise ValueError(f"path must be a walker.Path or None, got {type(path).__name__}")
+    if path.speeds is not None:
+        bad = (path.speeds < lo) | (path.speeds > hi)
+        if np.any(bad):
+            raise ValueError(f"path speeds must be in [{lo:.3f}, {hi:.3f}] m/s for this model, got "
+                             f"{path.speeds[bad][0]:g}")
+    uniform_straight = path.is_straight and path.is_uniform
+    if symmetric is None:
+        symmetric = uniform_straight
+    elif not isinstance(symmetric, bool):
+        raise ValueError(f"symmetric must be True, False or None, got {symmetric!r}")
+    elif symmetric and not uniform_straight:
+        raise ValueError("symmetric must be False or None on a path with turns or speed changes")
+
+    plan = _Plan(model, path, speed, steps)
+    F = steps * sps + 1
+    n_cyc = 2 * sps
+    phi = np.arange(F) / n_cyc
+    T_B2W, q_body, psi = plan.body(phi)
+    T_B2W[..., 2, 3] = 0.0  # the height of {B} is set below from the legs' reach
+    q0 = model.standing_joints()
+    R6_rest = model.right_arm.fk(q0["right_arm"])[:3, :3]
+    arcs = arm_arcs(model.right_arm)
+    w = int(np.ceil(ENVELOPE_HALF_WIDTH * n_cyc))
+
+    def ceiling(phi_):
+        # The legs' reach ceiling of {B}'s height, its minimum over each frame's neighbourhood (+-1/2 frame,
+        # oversampled) so the height interpolated between frames stays reachable too.
+        fine = phi_[:, None] + np.linspace(-0.5, 0.5, CEILING_OVERSAMPLING) / n_cyc
+        T_B, qb, _ = plan.body(fine)
+        T_B[..., 2, 3] = 0.0
+        out = []
+        for side in ("right", "left"):
+            T_st, stance = plan.stance_frames(side, fine)
+            c = plan.hip_ceiling((T_B @ model.leg_base(side, qb))[..., :3, 3], plan._ankle_of(T_st))
+            if np.any(np.isnan(c[stance])):
+                raise ValueError("speed is too high for this model or path: a stance foot is out of the "
+                                 "leg's reach")
+            out.append(np.where(stance, c, np.inf))
+        return np.minimum(*out).min(axis=-1)
+
+    if uniform_straight:
+        # Periodic: one cycle gives the height of {B} for the whole walk.
+        phi_c = np.arange(n_cyc) / n_cyc
+        T_B_c, qb_c, _ = plan.body(phi_c)
+        T_B_c[..., 2, 3] = 0.0
+        env_c = _lower_envelope(ceiling(phi_c), w, periodic=True)
+        height = env_c[np.arange(F) % n_cyc]
+        T_B_c[..., 2, 3] = env_c
+        xp, fp = np.concatenate([phi_c, [1.0]]), np.concatenate([env_c, env_c[:1]])
+        plan.height_fn = lambda p: np.interp(np.mod(p, 1.0), xp, fp)
+    else:
+        env = _lower_envelope(ceiling(phi), w, periodic=False)
+        height = env
+        plan.height_fn = lambda p: np.interp(p, phi, env)
+    T_B2W[..., 2, 3] = height
+    if uniform_straight:
+        feet_c = {side: plan.foot(side, phi_c) for side in ("right", "left")}
+    if not symmetric:
+        feet = {side: plan.foot(side, phi) for side in ("right", "left")}
+
+    if symmetric:
+        # One cycle of the right limbs in {B}-relative terms; the whole walk of both sides from it.
+        T6 = _inv(T_B_c @ model.leg_base("right", qb_c)) @ feet_c["right"][0] @ _inv(model.foot_tool)
+        q_leg_c = _solve(model.right_leg, T6, q0["right_leg"], "right leg")
+        T_A_c = hand_targets(arcs, R6_rest, phi_c, plan.rv_at_phi(phi_c))
+        q_arm_c = _solve(model.right_arm, T_A_c, q0["right_arm"], "right arm")
+        idx = np.arange(F) % n_cyc
+        idx_l = (np.arange(F) + sps) % n_cyc
+        joints = {"right_leg": q_leg_c[idx], "left_leg": model.right_leg.mirror_joints(q_leg_c[idx_l]),
+                  "right_arm": q_arm_c[idx], "left_arm": model.right_arm.mirror_joints(q_arm_c[idx_l])}
+        lab_c = feet_c["right"][1]
+        phase = {"right": lab_c[idx], "left": lab_c[idx_l]}
+    else:
+        joints, phase = {}, {}
+        rv = plan.rv_at_phi(phi)
+        S = np.diag([1.0, -1.0, 1.0, 1.0])
+        for side in ("right", "left"):
+            T6 = _inv(T_B2W @ model.leg_base(side, q_body)) @ feet[side][0] @ _inv(model.foot_tool)
+            leg = model.right_leg if side == "right" else model.left_leg
+            joints[f"{side}_leg"] = _solve(leg, T6, q0[f"{side}_leg"], f"{side} leg")
+            arm = model.right_arm if side == "right" else model.left_arm
+            T_A = hand_targets(arcs, R6_rest, phi if side == "right" else phi - 0.5, rv)
+            if side == "left":
+                T_A = S @ T_A @ S  # the mirror image in the left arm's (mirrored) base
+            joints[f"{side}_arm"] = _solve(arm, T_A, q0[f"{side}_arm"], f"{side} arm")
+            phase[side] = feet[side][1]
+
+    R_back = T_B2W[..., :3, :3] @ model.back_frame(q_body)[..., :3, :3]
+    joints["body"] = q_body
+    joints["head"] = _head_joints(R_back, psi)
+    centers, rotations = model.segment_poses(joints, T_B2W)
+    contact = {side: phase[side] < 3 for side in ("right", "left")}
+    times = plan.time_of_phi(phi)
+
+    rv0 = float(plan.rv_at_phi(0.0))
+    laws = cycle_laws(rv0)
+    v0 = float(plan.speed_at_phi(0.0))
+    stride = float(laws["rel_stride"]) * model.hip_height
+    meta = {
+        "speed_m_s": v0, "height_m": model.height, "leg_height_m": model.hip_height, "rv": rv0,
+        "cycle_s": float(laws["cycle_s"]), "stride_m": stride, "step_m": stride / 2,
+        "cadence_steps_per_min": 120.0 / float(laws["cycle_s"]),
+        "stance_fraction": float(laws["stance_fraction"]),
+        "double_support_fraction": float(laws["double_support_fraction"]),
+        "pelvis_height_range_m": (float(height.min()), float(height.max())), "symmetric": bool(symmetric), "uniform_time": bool(path.is_uniform),
+        "steps": steps, "samples_per_step": sps,
+    }
+    return Motion(times=times, segments=SEGMENTS, centers=centers, semi_axes=model.semi_axes,
+                  rotations=rotations, joints=joints, body=T_B2W, phase=phase, contact=contact,
+                  anchors=model.anchors, meta=meta)

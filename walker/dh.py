@@ -266,13 +266,12 @@ class DHChain:
         """
         q = check_shape(q, (6,), "q", finite=False)
         lo, hi = self.limits[:, 0], self.limits[:, 1]
-        rel = np.mod(q - lo + LIMIT_TOL_RAD, TWO_PI) - LIMIT_TOL_RAD
-        return np.all(rel <= (hi - lo) + LIMIT_TOL_RAD, axis=-1)
+        return np.all(_rel_to_window(q, lo) <= (hi - lo) + LIMIT_TOL_RAD, axis=-1)
 
     def _in_window(self, q: np.ndarray) -> np.ndarray:
         """The representative of each angle in q (..., 6) inside its limit window (start of window if out)."""
         lo = self.limits[:, 0]
-        return lo + np.mod(q - lo + LIMIT_TOL_RAD, TWO_PI) - LIMIT_TOL_RAD
+        return lo + _rel_to_window(q, lo)
 
     # ---- mirror -----------------------------------------------------------------------------------
     def mirror_joints(self, q) -> np.ndarray:
@@ -323,34 +322,58 @@ class DHChain:
         q_prev = check_shape(q_prev, (6,), "q_prev")
         batch = np.broadcast_shapes(T.shape[:-3], q_prev.shape[:-1])
         N = T.shape[-3]
-        T = np.broadcast_to(T, batch + (N, 4, 4)).reshape(-1, N, 4, 4)
+        T = np.broadcast_to(T, batch + (N, 4, 4)).reshape(-1, 4, 4)
         qp = np.broadcast_to(q_prev, batch + (6,)).reshape(-1, 6)
-        B = T.shape[0]
+        B = qp.shape[0]
 
-        Q = self.ik(T)                                            # (B, N, 8, 6)
-        adm = self.within_limits(Q) & ~np.isnan(Q[..., 0])        # (B, N, 8)
-        Qw = self._in_window(Q)                                   # joint values inside their windows
-        # Distance from each branch at pose n-1 to each branch at pose n: (B, N-1, 8, 8).
-        succ = _successors(Q, adm)                                # best successor of each branch (B, N-1, 8)
-        d0 = _angle_diff_sq(Q[:, 0], qp[:, None, :])
-        d0 = np.where(adm[:, 0], d0, np.inf)
-        first = np.argmin(d0, axis=-1)
-        any_adm = adm.any(axis=-1)
+        Q = np.empty((B * N, 8, 6))
+        for s in range(0, B * N, IK_CHUNK):                       # T is validated already
+            self._ik_kernel(T[s:s + IK_CHUNK], Q[s:s + IK_CHUNK])
+        Q = Q.reshape(B, N, 8, 6)
+        adm = self._admissible(Q)                                 # (B, N, 8)
+        valid = adm.any(axis=-1)                                  # (B, N)
 
-        choice = np.full((B, N), -1, dtype=np.int64)
-        choice[:, 0] = np.where(any_adm[:, 0], first, -1)
-        follow = _follow_lists if B <= 64 else _follow_batched
-        choice = follow(choice, succ, adm, Q, qp)
+        # The branch chosen at pose n depends only on the one chosen at the last valid pose before n, through
+        # a map of the 8 branch indices ("successor table"); the maps are composed by a parallel prefix scan
+        # (log2 N vectorised steps) instead of a loop over poses.
+        pos = np.where(valid, np.arange(N), -1)
+        last = np.maximum.accumulate(pos, axis=1)
+        pv = np.concatenate([np.full((B, 1), -1), last[:, :-1]], axis=1)   # last valid pose before n
+        maps = np.broadcast_to(np.arange(8), (B, N, 8)).copy()             # identity where not valid
+        linked = valid & (pv >= 0)
+        bi, ni = np.nonzero(linked)
+        maps[bi, ni] = _successors(Q[bi, pv[bi, ni]], Q[bi, ni], adm[bi, ni])
+        bi, ni = np.nonzero(valid & (pv < 0))                             # first valid pose of each row
+        maps[bi, ni] = _nearest_admissible(Q[bi, ni], adm[bi, ni], qp[bi])[:, None]
+        step = 1
+        while step < N:
+            maps[:, step:] = np.take_along_axis(maps[:, step:], maps[:, :-step], axis=-1)
+            step *= 2
+        ok = valid
+        idx = maps[:, :, 0]
 
-        ok = choice >= 0
-        idx = np.where(ok, choice, 0)
-        q = np.take_along_axis(Qw, idx[:, :, None, None], axis=2)[:, :, 0, :]
-        raw = np.take_along_axis(Q, idx[:, :, None, None], axis=2)[:, :, 0, :]
-        full = (self.limits[:, 1] - self.limits[:, 0]) >= TWO_PI - LIMIT_TOL_RAD
+        q = np.take_along_axis(Q, idx[:, :, None, None], axis=2)[:, :, 0, :]
+        full = self._full_circle()
+        if not np.all(full):
+            q[..., ~full] = self._in_window(q)[..., ~full]
         if np.any(full):
-            q[..., full] = self._unwrap_full(raw, ok, qp)[..., full]
+            q[..., full] = self._unwrap_full(q, ok, qp)[..., full]
         q = np.where(ok[..., None], q, np.nan)
         return q.reshape(batch + (N, 6)), ok.reshape(batch + (N,))
+
+    def _full_circle(self) -> np.ndarray:
+        """(6,) bool: joints whose limit window is the full circle."""
+        return (self.limits[:, 1] - self.limits[:, 0]) >= TWO_PI - LIMIT_TOL_RAD
+
+    def _admissible(self, Q: np.ndarray) -> np.ndarray:
+        """(...,) bool for branches Q (..., 6): real (not NaN) and within the limits (only the joints with
+        a restricted window are tested)."""
+        ok = ~np.isnan(Q[..., 0])
+        part = ~self._full_circle()
+        if np.any(part):
+            lo, hi = self.limits[part, 0], self.limits[part, 1]
+            ok &= np.all(_rel_to_window(Q[..., part], lo) <= (hi - lo) + LIMIT_TOL_RAD, axis=-1)
+        return ok
 
     @staticmethod
     def _unwrap_full(raw, ok, qp):
@@ -479,71 +502,38 @@ class DHChain:
         return "\n".join(out)
 
 
-def _successors(Q: np.ndarray, adm: np.ndarray, chunk: int = 256) -> np.ndarray:
-    """For each branch i at pose n, the admissible branch j at pose n + 1 nearest to it; (B, N-1, 8) int.
+def _rel_to_window(q: np.ndarray, lo: np.ndarray) -> np.ndarray:
+    """Angle of q past the window start lo, in [-tol, 2 pi - tol) (tol = LIMIT_TOL_RAD); NaN stays NaN."""
+    x = q - lo + LIMIT_TOL_RAD
+    return x - TWO_PI * np.floor(x * (1.0 / TWO_PI)) - LIMIT_TOL_RAD
 
-    Q (B, N, 8, 6), adm (B, N, 8). Computed in chunks of poses so the (chunk, 8, 8, 6) temporaries stay in
-    cache (the 8x8 pairwise distances dominate ``ik_nearest``).
+
+def _successors(prev: np.ndarray, nxt: np.ndarray, adm_n: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """For each branch i of prev (K, 8, 6), the admissible branch j of nxt (K, 8, 6) nearest it; (K, 8) int.
+
+    adm_n (K, 8) marks the admissible branches of nxt. Distances are sums over joints of squared wrapped
+    differences, accumulated joint by joint on a joint-major copy, in chunks of poses so the (chunk, 8, 8)
+    temporaries stay in cache (these 8 x 8 pairwise distances dominate ``ik_nearest``).
     """
-    B, N = Q.shape[:2]
-    prev = Q[:, :-1].reshape(-1, 8, 6)
-    nxt = Q[:, 1:].reshape(-1, 8, 6)
-    adm_n = adm[:, 1:].reshape(-1, 8)
+    P = np.ascontiguousarray(np.moveaxis(prev, -1, 0))          # (6, K, 8)
+    X = np.ascontiguousarray(np.moveaxis(nxt, -1, 0))
     out = np.empty(prev.shape[:2], dtype=np.int64)
     for s in range(0, prev.shape[0], chunk):  # chunks of poses, for cache locality
         e = s + chunk
-        D = _angle_diff_sq(nxt[s:e, None, :, :], prev[s:e, :, None, :])
+        D = np.zeros((min(e, prev.shape[0]) - s, 8, 8))
+        for j in range(6):
+            d = X[j, s:e, None, :] - P[j, s:e, :, None]         # d[k, i, j']: branch i before, j' after
+            d -= TWO_PI * np.rint(d * (1.0 / TWO_PI))
+            d *= d
+            D += d
         out[s:e] = np.argmin(np.where(adm_n[s:e, None, :], D, np.inf), axis=-1)
-    return out.reshape(B, N - 1, 8)
+    return out
 
 
 def _nearest_admissible(Qn: np.ndarray, adm_n: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """Index of the admissible branch of Qn (..., 8, 6) nearest ref (..., 6)."""
     d = _angle_diff_sq(Qn, ref[..., None, :])
     return np.argmin(np.where(adm_n, d, np.inf), axis=-1)
-
-
-def _follow_lists(choice, succ, adm, Q, qp):
-    """Follow the successor table with plain integer loops (small batches)."""
-    B, N = choice.shape
-    any_adm = adm.any(axis=-1)
-    succ_l = succ.tolist()
-    adm_l = any_adm.tolist()
-    ch = choice.tolist()
-    for b in range(B):
-        last_n, last_k = (0, ch[b][0]) if adm_l[b][0] else (-1, -1)
-        for n in range(1, N):
-            if not adm_l[b][n]:
-                continue
-            if last_n == n - 1:
-                k = succ_l[b][n - 1][last_k]
-            else:  # first admissible pose after a gap: compare with the last chosen q directly
-                ref = qp[b] if last_n < 0 else Q[b, last_n, last_k]
-                k = int(_nearest_admissible(Q[b, n], adm[b, n], ref))
-            ch[b][n] = k
-            last_n, last_k = n, k
-    return np.asarray(ch, dtype=np.int64)
-
-
-def _follow_batched(choice, succ, adm, Q, qp):
-    """Follow the successor table with one vectorised step per pose (large batches)."""
-    B, N = choice.shape
-    any_adm = adm.any(axis=-1)
-    rows = np.arange(B)
-    last_n = np.where(any_adm[:, 0], 0, -1)
-    last_k = np.where(any_adm[:, 0], choice[:, 0], 0)
-    for n in range(1, N):
-        k = succ[rows, n - 1, last_k]
-        gap = any_adm[:, n] & (last_n != n - 1)
-        if np.any(gap):
-            g = np.nonzero(gap)[0]
-            ref = np.where((last_n[g] < 0)[:, None], qp[g], Q[g, np.maximum(last_n[g], 0), last_k[g]])
-            k[g] = _nearest_admissible(Q[g, n], adm[g, n], ref)
-        sel = any_adm[:, n]
-        choice[:, n] = np.where(sel, k, -1)
-        last_n = np.where(sel, n, last_n)
-        last_k = np.where(sel, k, last_k)
-    return choice
 
 
 # ---- closed-form pieces shared by the elbow and dual-elbow solvers -------------------------------------

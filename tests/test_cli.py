@@ -1,0 +1,153 @@
+"""The ``walker`` command line (mitsuba_scenes.cli.main): success paths, --help, one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from mitsuba_scenes.cli import main, parse_size
+from mitsuba_scenes.exr import read_exr
+
+TINY = ["--size", "48x36", "--steps", "1", "--samples-per-step", "25", "--workers", "1", "--no-progress"]
+
+
+def _one_error_line(capsys, *needles):
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("walker: error: ")
+    for n in needles:
+        assert n in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["render", "--help"], ["sweep", "--help"], ["plot", "--help"],
+                                  ["export", "--help"]])
+def test_help_exits_zero(argv, capsys):
+    assert main(argv) == 0
+    assert "usage: walker" in capsys.readouterr().out
+
+
+@pytest.mark.render
+def test_render_writes_frames_previews_and_a_summary(tmp_path, capsys):
+    out = tmp_path / "frames"
+    assert main(["render", *TINY, "--view", "side", "--out", str(out), "--depth"]) == 0
+    stdout = capsys.readouterr().out
+    exrs = sorted(p.name for p in out.glob("*.exr"))
+    assert exrs and exrs[0] == "frame_0000.exr"
+    assert {"preview.png", "sequence.gif", "strobe.png"} <= {p.name for p in out.iterdir()}
+    assert f"wrote {len(exrs)} EXR frame(s)" in stdout and "strobe.png" in stdout
+    im = read_exr(out / exrs[-1])
+    assert im.rgb.shape == (36, 48, 3) and im.depth is not None and im.attributes["view"] == "side"
+
+
+@pytest.mark.render
+def test_existing_output_without_overwrite_is_refused(tmp_path, capsys):
+    out = tmp_path / "frames"
+    assert main(["render", *TINY, "--no-preview", "--out", str(out)]) == 0
+    capsys.readouterr()
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert main(["render", *TINY, "--no-preview", "--out", str(out)]) == 2
+    _one_error_line(capsys, "already exist", "--overwrite")
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    assert main(["render", *TINY, "--no-preview", "--out", str(out), "--overwrite"]) == 0
+
+
+@pytest.mark.render
+def test_sweep_command_renders_the_shots(tmp_path, capsys):
+    toml = tmp_path / "shots.toml"
+    toml.write_text('[[shots]]\nkind = "view"\nview = "front"\nframes = 2\n'
+                    '[[shots]]\nkind = "orbit"\nazimuth_from_deg = 0\nazimuth_to_deg = 90\nframes = 3\n')
+    out = tmp_path / "sweep"
+    assert main(["sweep", str(toml), *TINY, "--no-preview", "--out", str(out)]) == 0
+    views = [read_exr(p).attributes["view"] for p in sorted(out.glob("*.exr"))]
+    assert views == ["front", "front", "orbit", "orbit", "orbit"]
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["render", "--view", "top"], ["--view must be one of 45, side, front", "'top'"]),
+    (["render", "--size", "640x"], ["--size must be WIDTHxHEIGHT", "'640x'"]),
+    (["render", "--size", "0x480"], ["--size must have width and height in [1, 16384]"]),
+    (["render", "--workers", "0"], ["--workers must be an integer >= 1"]),
+    (["render", "--steps", "0"], ["--steps must be an integer >= 1"]),
+    (["render", "--compression", "jpeg"], ["compression must be one of"]),
+    (["render", "--speed", "fast"], ["--speed", "invalid float value"]),
+    (["render", "--frobnicate"], ["unrecognized arguments: --frobnicate"]),
+    (["dance"], ["invalid choice: 'dance'"]),
+    ([], ["the following arguments are required"]),
+    (["export"], ["--bvh"]),
+])
+def test_bad_input_gives_one_line_and_exit_2(argv, needles, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    _one_error_line(capsys, *needles)
+    assert list(tmp_path.iterdir()) == []  # nothing written (the default --out is not even created)
+
+
+def test_out_that_is_a_file(tmp_path, capsys):
+    f = tmp_path / "frames"
+    f.write_text("x")
+    assert main(["render", "--out", str(f)]) == 2
+    _one_error_line(capsys, "exists and is not a folder")
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root can write read-only folders")
+def test_unwritable_out(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        assert main(["render", "--out", str(ro / "frames")]) == 2
+        _one_error_line(capsys, "is not writable")
+    finally:
+        ro.chmod(0o700)
+
+
+def test_missing_and_bad_sweep_files(tmp_path, capsys):
+    assert main(["sweep", str(tmp_path / "none.toml"), "--out", str(tmp_path / "o")]) == 2
+    _one_error_line(capsys, "no sweep file", "none.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[shots]]\nkind = "zoom"\n')
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
+    _one_error_line(capsys, "shots[0].kind must be one of 'view', 'orbit'")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_export_bvh_and_refusal_to_overwrite(tmp_path, capsys):
+    out = tmp_path / "walk.bvh"
+    assert main(["export", "--bvh", str(out), "--steps", "1", "--samples-per-step", "25"]) == 0
+    text = out.read_text()
+    assert text.startswith("HIERARCHY") and "MOTION" in text
+    assert "wrote" in capsys.readouterr().out
+    assert main(["export", "--bvh", str(out)]) == 2
+    _one_error_line(capsys, "--bvh", "already exists", "--overwrite")
+    assert out.read_text() == text
+
+
+def test_plot_writes_a_png(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "profiles.png"
+    assert main(["plot", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", "--out", str(out)]) == 2
+    _one_error_line(capsys, "--out", "already exists")
+
+
+def test_plot_without_matplotlib_says_how_to_install(tmp_path, capsys, monkeypatch):
+    import walker.plot
+
+    def missing(*args, **kwargs):
+        raise ImportError("No module named 'matplotlib'")
+
+    monkeypatch.setattr(walker.plot, "plot_joint_profiles", missing)
+    assert main(["plot", "--out", str(tmp_path / "p.png"), "--steps", "2", "--samples-per-step", "25"]) == 2
+    _one_error_line(capsys, "matplotlib", 'pip install "walker[plot]"')
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_parse_size():
+    assert parse_size("640x480") == (640, 480) and parse_size("32X24") == (32, 24)
+    for bad in ("640", "x480", "axb", "640x480x3", "-1x5"):
+        with pytest.raises(ValueError, match="--size"):
+            parse_size(bad)

@@ -5,7 +5,7 @@ Parametrized over the ideal (L1 == L2, no limits) and a realistic (unequal lengt
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -83,6 +83,8 @@ def generic_joints(chain, n, seed, margin=0.05):
 
 @pytest.mark.parametrize("name", NAMES)
 @given(q=joint_vectors)
+@example(q=np.array([2.0, 0.0, 2.0, 2.0, 2.0, 2.0]))   # shrunk counterexample: atan2 returned -pi
+@example(q=np.zeros(6))
 def test_round_trip_every_branch_and_q_among_them(name, q):
     chain = CHAINS[name]
     T = chain.fk(q)

@@ -4,10 +4,10 @@ The paper (Section 2, Tables 1 and 2) writes the link transform as
 
     A_i = Rz(theta_i + theta_offset_i) . Tz(r_i) . Tx(d_i) . Rx(alpha_i)
 
-with **r the joint offset** and **d the link length**. In the usual textbook letters (Craig, Spong,
-Robotics Toolbox ``RevoluteDH(d=, a=, alpha=)``) the paper's ``r`` is ``d`` and the paper's ``d`` is ``a``.
-To avoid the clash, code here names them ``offset_m`` (paper r, textbook d) and ``length_m`` (paper d,
-textbook a); a DH table is a (6, 4) array with columns (theta offset rad, r m, d m, alpha rad).
+with **r the joint offset** (along z_{i-1}) and **d the link length** (along x_i). In the usual textbook
+letters (Craig, Spong, Robotics Toolbox ``RevoluteDH(d=, a=, alpha=)``) the paper's r is *d* and the paper's
+d is *a*. This package keeps the paper's letters and order: a DH table is a (6, 4) array with columns
+(theta offset rad, r = joint offset m, d = link length m, alpha = twist rad).
 
 Joint i rotates about z_{i-1}; frame 0 is the limb base, frame 6 the end-effector (tool).
 Angles are radians, lengths metres.
@@ -23,8 +23,8 @@ import numpy as np
 from ._validation import as_float_array, check_range, check_shape, check_transform
 
 __all__ = [
-    "TWO_PI", "LIMIT_TOL_RAD", "wrap_angle", "link_transforms", "fk_dh", "fk_all_dh", "jacobian_dh",
-    "check_limits", "DHChain", "ChainTrack",
+    "TWO_PI", "LIMIT_TOL_RAD", "REACH_TOL", "AXIS_TOL_M", "ALIGNED_TOL", "wrap_angle", "link_transforms",
+    "fk_dh", "fk_all_dh", "jacobian_dh", "check_limits", "rotation_vector", "DHChain", "ChainTrack",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -420,7 +420,7 @@ class DHChain:
         T_path : array-like, shape (N, 4, 4), N >= 2: desired tool poses in the base frame, one per step.
         q0 : array-like, shape (6,): initial joint values, radians.
         dt : step, seconds (> 0).
-        gain : error feedback, 1/s; gain * dt must be in (0, 1].
+        gain : error feedback, 1/s; gain * dt must be in [0, 1].
         sigma_eps : (position m, orientation 1) thresholds on sigma_min below which damping starts.
         damping_max : (position m, orientation 1) lambda at sigma_min = 0.
         damped : False for the plain (undamped) inverse of both blocks, for comparison.
@@ -441,7 +441,8 @@ class DHChain:
             raise ValueError(f"q0 must have shape (6,), got {q.shape}")
         dt = check_range(dt, 0.0, np.inf, "dt", unit="s", lo_open=True, hi_open=True)
         gain = check_range(gain, 0.0, 1.0 / dt, "gain", unit="1/s (gain * dt <= 1)")
-        eps = [check_range(e, 0.0, np.inf, "sigma_eps", lo_open=True, hi_open=True) for e in _pair(sigma_eps, "sigma_eps")]
+        eps = [check_range(e, 0.0, np.inf, "sigma_eps", lo_open=True, hi_open=True)
+               for e in _pair(sigma_eps, "sigma_eps")]
         lmax = [check_range(e, 0.0, np.inf, "damping_max", hi_open=True) for e in _pair(damping_max, "damping_max")]
         N = T_path.shape[0]
         dh = self.dh

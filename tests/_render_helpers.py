@@ -1,4 +1,4 @@
-"""Test helpers for the rendering tests: a synthetic walking figure (until/besides ``walker.walk``).
+"""Test helpers for the rendering tests: a real short walk and synthetic figures (any heading, any length).
 
 The synthetic motion is 16 ellipsoids placed by hand (a standing figure about 1.75 m tall, limbs swinging
 about the y axis) that moves along +x at 1.3 m/s; only the Motion contract matters to the renderer.
@@ -110,10 +110,8 @@ def model_walk(n_frames: int = 6, speed: float = 1.3) -> Motion:
 
 
 def short_walk() -> Motion:
-    """A short real walk, ``walker.walk(HumanModel(), 1.3, steps=2, samples_per_step=4)``, when the gait
-    planner is available; else :func:`model_walk`."""
+    """A short real walk: ``walker.walk(HumanModel(), 1.3 m/s, steps=2)`` (101 frames at the default 50
+    samples per step; 4-25 samples per step are refused as infeasible by the planner at this revision)."""
     import walker
 
-    if hasattr(walker, "walk"):
-        return walker.walk(walker.HumanModel(), 1.3, steps=2, samples_per_step=4)
-    return model_walk(8)
+    return walker.walk(walker.HumanModel(), 1.3, steps=2)

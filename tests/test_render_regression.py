@@ -4,17 +4,19 @@ The comparison (:func:`compare`) has two parts, judged apart:
 
 1. Silhouettes. Per segment id (16 ellipsoids, the floor, the background) the Mitsuba mask (from the
    ``aov`` shape_index) and the reference mask may differ in at most ``ID_MAX_DIFF_PX`` = 2 pixels, i.e.
-   IoU >= 1 - 2/|A u B| (for the whole frame IoU >= 0.999 at 160x120). Measured on 144 frames (two motions,
-   three views, tracking and fixed, 160x120 and 320x240): 0 mismatched pixels. The allowance covers rays
-   that graze a silhouette within Mitsuba's float32 ray setup (pixel centres hit to 1.7e-4 px, notes
-   section 3): about 300 silhouette pixels per frame give ~0.1 expected flips.
+   IoU >= 1 - 2/|A u B| (for the whole frame IoU >= 0.999 at 160x120). Measured on 162 frames per size
+   (two real walks, 1.75 m at 1.3 m/s and 1.9 m at 1.6 m/s, every 10th frame, three views, tracking and
+   fixed): at most 1 mismatched pixel per segment, in 3 frames at 160x120 and 19 at 320x240 (0 in 144
+   frames of hand-made figures). These are rays grazing a silhouette within Mitsuba's float32 ray setup
+   (pixel centres hit to 1.7e-4 px, notes section 3).
 2. Shading on interior pixels: pixels whose 3x3 neighbourhood has a single id in both images (the 1-px band
    at every silhouette, floor edge and segment junction is excluded; there a grazing shadow ray may hit the
    ellipsoid in float32, notes section 4: p99.9 6.5e-3 over all pixels). Per pixel
    rel = max over RGB of |m - r| / max(|r|, 1e-3 * max(r)). Pass: at most ``MAX_OUTLIERS`` = 2 pixels with
-   rel > ``REL_TOL`` = 1e-3, and median rel <= ``MEDIAN_TOL`` = 1e-5. Measured on the same 144 frames:
-   median 1.2e-6, p99.9 1.2e-5 (160x120) / 4.0e-5 (320x240), max 4.2e-5 / 1.9e-4, i.e. float32 rounding
-   (notes: median 4.7e-7); REL_TOL is 5x the worst interior pixel seen, MEDIAN_TOL 8x the median.
+   rel > ``REL_TOL`` = 1e-3, and median rel <= ``MEDIAN_TOL`` = 1e-5. Measured on the same frames (real
+   walks; hand-made figures): median 7.7e-7; 1.2e-6, p99.9 1.0e-5; 1.2e-5 at 160x120 and 3.2e-5; 4.0e-5
+   at 320x240, max 4.9e-5; 4.2e-5 and 2.9e-4; 1.9e-4, none above 1e-3: float32 rounding (notes: median
+   4.7e-7). REL_TOL is 3.5x the worst interior pixel seen, MEDIAN_TOL about 10x the median.
 
 Negative tests build broken renders on purpose (plain non-uniformly scaled spheres instead of instanced
 ellipsoids, the camera shifted by one pixel, a mirrored image, no 1/r^2 falloff) and assert the comparison

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Sequence
 
@@ -158,13 +158,10 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
     try:
         futures = {pool.submit(_render_job, job): k for k, job in enumerate(jobs)}
         strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
-            for fut in done:
-                results[futures[fut]] = fut.result()
-                if bar is not None:
-                    bar.update(1)
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()  # re-raises a worker's exception
+            if bar is not None:
+                bar.update(1)
         return None if strobe_future is None else strobe_future.result()
     except BaseException:
         pool.shutdown(wait=True, cancel_futures=True)

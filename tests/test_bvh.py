@@ -393,3 +393,26 @@ def test_human_model_skeleton_exports_away_from_gimbal_lock(tmp_path):
         for j, _, _ in root.layout():
             ref = want[f, SEGMENTS.index(j.Name)]
             assert np.abs(np.array(j.PositionWorld) - ref).max() <= 1e-6 + 8 * EPS32 * np.abs(ref).max()
+
+
+def test_real_walk_exports_and_reads_back(tmp_path):
+    """walker.walk (2 steps at 1.3 m/s, 25 samples per step): both readers recover every joint; the root's
+    position channels are the {B} origin (the waist's anchor) in file axes."""
+    from walker import HumanModel, walk
+
+    m = walk(HumanModel(height=1.75), 1.3, 2, samples_per_step=25)
+    path = m.to_bvh(tmp_path / "walk.bvh")
+    text = path.read_text()
+    names, _, _, _, frame_time, data = parse_bvh(text)
+    assert data.shape[0] == m.n_frames
+    assert frame_time == pytest.approx(m.times[1] - m.times[0], abs=1e-9)
+    np.testing.assert_allclose(data[:, :3], m.body[:, :3, 3] @ C_YUP.T, atol=1e-9)
+    _, P, _ = world_positions_float64(text)
+    want = joint_positions(m) @ C_YUP.T
+    np.testing.assert_allclose(P, want[:, [SEGMENTS.index(n) for n in names]], atol=1e-8)
+    root = bvhio.readAsHierarchy(str(path))
+    for f in (0, m.n_frames // 3, m.n_frames - 1):
+        root.loadPose(f, recursive=True)
+        for j, _, _ in root.layout():
+            ref = want[f, SEGMENTS.index(j.Name)]
+            assert np.abs(np.array(j.PositionWorld) - ref).max() <= 1e-6 + 8 * EPS32 * np.abs(ref).max()

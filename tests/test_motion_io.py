@@ -229,3 +229,20 @@ def test_write_atomic_cleans_up_when_the_writer_fails(tmp_path):
     with pytest.raises(RuntimeError):
         write_atomic(tmp_path / "x.bin", boom, overwrite=True)
     assert (tmp_path / "x.bin").read_bytes() == b"old"
+
+
+def test_real_walk_round_trip(tmp_path):
+    """A walker.walk result survives save/load; meta comes back as JSON would give it (tuples -> lists)."""
+    from walker import HumanModel, walk
+
+    m = walk(HumanModel(height=1.6), 1.1, 2, samples_per_step=25)
+    back = Motion.load(m.save(tmp_path / "walk.npz"))
+    normalised = Motion(times=m.times, segments=m.segments, centers=m.centers, semi_axes=m.semi_axes,
+                        rotations=m.rotations, joints=m.joints, body=m.body, phase=m.phase, contact=m.contact,
+                        anchors=m.anchors, meta=json.loads(_meta_json(m.meta)))
+    assert_motions_equal(normalised, back)
+    assert back.meta["speed_m_s"] == m.meta["speed_m_s"]
+
+
+def _meta_json(meta) -> str:
+    return json.dumps({k: (v.item() if isinstance(v, np.generic) else v) for k, v in meta.items()})

@@ -127,3 +127,18 @@ def test_missing_matplotlib_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     with pytest.raises(ImportError, match=r'pip install "walker\[plot\]"'):
         plot_joint_profiles(make_synthetic_motion(n_frames=30))
+
+
+def test_real_walk_cycle_and_toe_off():
+    """A 2-step walk is one gait cycle: right heel strike at frame 0 and at the last frame; the right toe-off
+    line sits at the planner's stance fraction (within one sample, 100/50 %)."""
+    from walker import HumanModel, walk
+
+    m = walk(HumanModel(height=1.75), 1.3, 2, samples_per_step=25)
+    assert gait_cycle_frames(m) == (0, m.n_frames - 1)
+    fig = plot_joint_profiles(m, limbs=("leg",))
+    knee = fig.get_axes()[3]
+    right = knee.get_lines()[0]
+    np.testing.assert_allclose(right.get_ydata(), np.degrees(m.joints["right_leg"][:, 3]), atol=1e-9)
+    toe_off = knee.get_lines()[2].get_xdata()[0]
+    assert abs(toe_off - 100 * m.meta["stance_fraction"]) <= 100 / (m.n_frames - 1)

@@ -6,9 +6,9 @@ joint k is the segment's ellipsoid frame (``rotations[k]``), so an OFFSET is the
 in its parent's ellipsoid frame, and a joint's rotation channels hold the relative rotation
 parent^-1 · child as intrinsic Euler angles in the order written on its CHANNELS line (e.g. ZXY:
 R = Rz(a) · Rx(b) · Ry(c), the angles in the order of the channels). With ``euler_order="auto"`` (default)
-each joint gets the order whose middle angle stays farthest from +-90 deg (gimbal lock) over the motion, ZXY
-on ties: the model's segment frames put the thighs, upper arms and hands exactly at the ZXY lock when
-standing. The root has three position channels (Xposition Yposition Zposition, absolute) and its rotation
+each joint uses ZXY if its middle angle stays within +-45 deg over the motion, and otherwise the order whose
+middle angle stays farthest from +-90 deg (gimbal lock): the model's segment frames put the thighs, upper
+arms and hands exactly at the ZXY lock when standing. The root has three position channels (Xposition Yposition Zposition, absolute) and its rotation
 relative to the file axes. Leaf segments end in an End Site at the far side of the ellipsoid (the anchor
 mirrored through the centre).
 
@@ -183,14 +183,19 @@ def _frame_time(times: np.ndarray, frame_time_s: float | None) -> float:
 
 #: Candidates for ``euler_order="auto"``, most conventional first (ties go to the earlier one).
 _AUTO_PREFERENCE = ("ZXY", "ZYX", "YXZ", "YZX", "XYZ", "XZY")
+#: ``"auto"`` keeps ZXY for a joint whose ZXY middle angle stays within this many degrees of zero.
+_AUTO_KEEP_DEG = 45.0
 
 
 def _pick_orders(E: np.ndarray) -> list[str]:
-    """Per joint, the Euler order whose middle angle stays farthest from gimbal lock over all frames."""
+    """Per joint: ZXY if its middle angle stays within +-45 deg over all frames, else the order whose middle
+    angle stays farthest from +-90 deg (gimbal lock)."""
     best = []
     for k in range(E.shape[1]):
-        margins = [np.min(np.cos(euler_from_matrices(E[:, k], order)[:, 1])) for order in _AUTO_PREFERENCE]
-        best.append(_AUTO_PREFERENCE[int(np.argmax(np.round(margins, 6)))])
+        margins = np.round([np.min(np.cos(euler_from_matrices(E[:, k], order)[:, 1]))
+                            for order in _AUTO_PREFERENCE], 6)
+        keep = margins[0] >= np.cos(np.radians(_AUTO_KEEP_DEG))
+        best.append(_AUTO_PREFERENCE[0 if keep else int(np.argmax(margins))])
     return best
 
 
@@ -212,8 +217,9 @@ def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str
     motion : a Motion with ``anchors``.
     unit : ``"m"`` or ``"cm"``, the length unit of the file.
     up : ``"y"`` (Y-up file axes, Blender defaults Forward -Z / Up Y) or ``"z"`` ({W} axes).
-    euler_order : ``"auto"`` (default): per joint, the order whose middle angle stays farthest from
-        +-90 deg (gimbal lock) over the motion, ZXY on ties; or one of ``EULER_ORDERS`` for every joint.
+    euler_order : ``"auto"`` (default): per joint, ZXY if its middle angle stays within +-45 deg over the
+        motion, else the order whose middle angle stays farthest from +-90 deg (gimbal lock); or one of
+        ``EULER_ORDERS`` for every joint.
     parents : parent index per segment (-1 for the root); default ``walker.PARENTS``, which requires
         ``motion.segments == walker.SEGMENTS``.
     frame_time_s : seconds per frame; default the (uniform) spacing of ``motion.times``.

@@ -30,7 +30,7 @@ from .path import Path
 
 __all__ = [
     "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "speed_range", "cycle_laws", "pelvis_translation",
-    "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "walk",
+    "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "walk",
 ]
 
 #: The four leg phases of Section 4.1, in label order 0..3.
@@ -42,7 +42,7 @@ PHASES = ("heel_strike", "foot_flat", "push_off", "swing")
 RV_RANGE = (0.5, 2.3)
 
 #: Least knee flexion anywhere in the walk (Boulic's knee never goes below 3 deg, gait.md §1.5).
-KNEE_MIN_FLEXION_RAD = np.deg2rad(4.0)
+KNEE_MIN_FLEXION_RAD = np.deg2rad(8.0)
 
 #: Normalised time of foot flat (end of phase 0): Boulic's ankle control point at 8 % (gait.md §2.2).
 T_FOOT_FLAT = 0.08
@@ -62,8 +62,8 @@ ENVELOPE_HALF_WIDTH = 0.02
 #: Foot pitch at toe-off (heel up, radians); clinical foot-floor angles at toe-off are 45-60 deg.
 TOE_OFF_PITCH_RAD = np.deg2rad(70.0)
 
-#: Least height (metres, at mid-swing; a sine bump along the swing) of the swing foot's lowest point
-#: per metre of stature: ~1.5 cm minimum toe clearance at 1.75 m.
+#: Least height of the swing foot's lowest point at mid-swing per metre of stature (a sine bump along
+#: the swing): ~1.5 cm minimum toe clearance at 1.75 m.
 SWING_CLEARANCE_PER_M = 0.015 / 1.75
 
 #: Width (metres) of the soft saturation of the swing leg's hip-ankle distance below its reach.
@@ -73,8 +73,11 @@ SWING_REACH_SOFT_M = 0.03
 #: swing (n = 6: to 33 % at u = 0.3).
 BLEND_ORDER = 6
 
-_SWING_GRID = 48
-CEILING_OVERSAMPLING = 5  # fixed evaluation grid per swing for the clearance lift (independent of the sampling)
+#: Samples per frame interval at which the legs' reach ceiling of {B}'s height is evaluated.
+CEILING_OVERSAMPLING = 5
+
+#: Width (metres) of the smooth maximum that raises the swing foot above its clearance.
+CLEARANCE_SMOOTH_M = 0.01
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -218,6 +221,19 @@ def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
     ankle = pchip_periodic(np.stack([0 * one, 0.08 * one, 0.5 - 0.1 * u, sf, 0.85 * one], -1),
                            np.stack([-3 + 5 * u, -18 + 4 * u, 8 - 3 * u, -20 - 8 * u, -3 + 5 * u], -1), t)
     return np.deg2rad(np.stack([hip, knee, ankle], axis=-1))
+
+
+def stance_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
+    """Knee flexion (radians) the stance leg is given where it decides the height of {B}.
+
+    KNEE_MIN_FLEXION_RAD at heel strike, a loading-response bump of +12 deg peaking at t = 0.15, the minimum
+    again through mid-stance, then rising by 30 deg from heel off to toe off (norms of gait.md §2.3: 0-5 at
+    initial contact, 15-20 in loading response, ~40 at toe off). C1 in t; t normalised cycle time.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    load = np.where(t < 0.3, np.sin(np.pi * t / 0.3) ** 2, 0.0)
+    u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, 1.0)
+    return KNEE_MIN_FLEXION_RAD + np.deg2rad(12.0) * load + np.deg2rad(30.0) * u * u
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -424,7 +440,7 @@ class _Plan:
         t = np.asarray(t, dtype=np.float64)
         u0 = np.clip(1.0 - t / T_FOOT_FLAT, 0.0, 1.0)
         u2 = np.clip((t - t_ho) / (t_to - t_ho), 0.0, None)
-        pitch = np.where(t < T_FOOT_FLAT, -p_hs * u0 * u0,
+        pitch = np.where(t < T_FOOT_FLAT, -p_hs * u0 * u0 * (3.0 - 2.0 * u0),
                          np.where(t < t_ho, 0.0, TOE_OFF_PITCH_RAD * (u2 * (2.0 - u2)) ** 2))
         # On a curve the foot pivots on its toe during push-off, turning towards the path's heading.
         off = 0.0 if side == "right" else 0.5
@@ -475,15 +491,15 @@ class _Plan:
         a_sh = np.arctan2(fwd - L1 * np.sin(a_th), -(up + L1 * np.cos(a_th)))
         return np.stack([a_th, a_th - a_sh], -1)
 
-    def swing_pose(self, side, k, t, lift=None):
+    def swing_pose(self, side, k, t):
         """Foot pose T_F2W during the swing from stance k to stance k + 1, t in [toe-off, 1].
 
         In the body heading frame, the ankle follows the planar FK of Boulic's hip and knee flexion curves
         (gait.md §1.5) from the hip, each corrected by a cubic Hermite term so the angles and their rates
         match the stance poses at toe-off (u = 0) and heel strike (u = 1); the lateral offset is a Hermite
         blend of the ends. The foot pitch gives Boulic's ankle flexion relative to that shank, with the same
-        kind of end correction; the heading blends between the footprints. ``lift`` (...) metres raises the
-        foot by lift * sin(pi u) for clearance.
+        kind of end correction; the heading blends between the footprints; the ankle is raised where the
+        foot would come closer to the floor than its clearance.
         """
         k = np.asarray(k, dtype=np.float64)
         t = np.asarray(t, dtype=np.float64)
@@ -533,27 +549,21 @@ class _Plan:
         hip = (T_B2W @ self.model.leg_base(side, q_body))[..., :3, 3]
         c, s_ = np.cos(psi), np.sin(psi)
         ankle = hip + np.stack([c * fwd - s_ * lat, s_ * fwd + c * lat, up], -1)
-        if lift is not None:
-            ankle = ankle + np.stack([0 * u, 0 * u, lift * np.sin(np.pi * u)], -1)
         psi0 = np.arctan2(Te[..., 0, 1, 0], Te[..., 0, 0, 0])
         psi1 = np.arctan2(Te[..., 2, 1, 0], Te[..., 2, 0, 0])
         yaw = psi0 + wrap_angle(psi1 - psi0) * u * u * (3 - 2 * u)
         R = _rot_z3(yaw) @ _rot_y3(pitch)
+        # Clearance: the foot's lowest point at least SWING_CLEARANCE_PER_M * H * sin(pi u) above the floor,
+        # by a smooth maximum on the ankle height, faded out at the ends where the stance poses are kept.
+        rel = np.einsum("...ij,...j->...i", R, self.c_F - self.ankle_F)
+        low = ankle[..., 2] + rel[..., 2] - np.sqrt(np.sum((R[..., 2, :] * self.a_F) ** 2, axis=-1))
+        need = ankle[..., 2] - low + SWING_CLEARANCE_PER_M * self.model.height * np.sin(np.pi * u)
+        a, b = ankle[..., 2], need
+        smax = 0.5 * (a + b + np.sqrt((a - b) ** 2 + CLEARANCE_SMOOTH_M ** 2))
+        fade = 1.0 - (1.0 - np.sin(np.pi * u)) ** 4
+        ankle = ankle.copy()
+        ankle[..., 2] = a + fade * (smax - a)
         return _pose(R, ankle - np.einsum("...ij,...j->...i", R, self.ankle_F))
-
-    def swing_lift(self, side, k):
-        """Per swing (k (...)), the least lift (metres) that keeps the foot's lowest point above
-        ``SWING_CLEARANCE_PER_M * H * sin(pi u)``, evaluated on a fixed grid of the swing."""
-        k = np.asarray(k, dtype=np.float64)
-        _, t_to, _, _ = self.cycle_params(side, k)
-        u = np.linspace(0.0, 1.0, _SWING_GRID + 2)[1:-1]
-        kk = k[..., None] + 0 * u
-        tt = t_to[..., None] + u * (1.0 - t_to[..., None])
-        T = self.swing_pose(side, kk, tt)
-        z = self.foot_lowest(T)
-        b = np.sin(np.pi * u)
-        need = (SWING_CLEARANCE_PER_M * self.model.height * b - z) / b
-        return np.maximum(need.max(axis=-1), 0.0)
 
     def foot_lowest(self, T_F2W):
         R = T_F2W[..., :3, :3]
@@ -567,8 +577,8 @@ class _Plan:
         local = phi - (0.0 if side == "right" else 0.5)
         k = np.floor(local)
         t = local - k
-        _, t_to, _, _ = self.cycle_params(side, k)
-        return self.stance_pose(side, k, np.minimum(t, t_to)), t < t_to
+        _, t_to, t_ho, _ = self.cycle_params(side, k)
+        return self.stance_pose(side, k, np.minimum(t, t_to)), t < t_to, stance_knee(t, t_ho, t_to)
 
     def foot(self, side, phi):
         """Foot poses T_F2W (..., 4, 4), phase labels (...) int and contact (...) bool at global phases."""
@@ -578,19 +588,16 @@ class _Plan:
         t = local - k
         _, t_to, t_ho, _ = self.cycle_params(side, k)
         label = np.where(t < T_FOOT_FLAT, 0, np.where(t < t_ho, 1, np.where(t < t_to, 2, 3)))
-        ks = np.unique(k)
-        lifts = self.swing_lift(side, ks)
-        lift = lifts[np.searchsorted(ks, k)]
         T = np.where((label < 3)[..., None, None], self.stance_pose(side, k, np.minimum(t, t_to)),
-                     self.swing_pose(side, k, np.maximum(t, t_to), lift))
+                     self.swing_pose(side, k, np.maximum(t, t_to)))
         return T, label, label < 3
 
-    def hip_ceiling(self, hips, ankles) -> np.ndarray:
+    def hip_ceiling(self, hips, ankles, knee=KNEE_MIN_FLEXION_RAD) -> np.ndarray:
         """Per frame, the highest {B} height (metres, replacing the planned hip height) at which a hip at
-        ``hips`` (..., 3) reaches its ankle (..., 3) with the knee flexed by ``KNEE_MIN_FLEXION_RAD``; NaN
-        where the ankle is out of horizontal reach."""
+        ``hips`` (..., 3) reaches its ankle (..., 3) with the knee flexed by ``knee`` (radians, broadcast);
+        NaN where the ankle is out of horizontal reach."""
         L1, L2 = self.model.thigh, self.model.shank
-        reach = np.sqrt(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(KNEE_MIN_FLEXION_RAD))
+        reach = np.sqrt(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(knee))
         d = ankles - hips
         horiz2 = d[..., 0] ** 2 + d[..., 1] ** 2
         with np.errstate(invalid="ignore"):
@@ -707,8 +714,6 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
     F = steps * sps + 1
     n_cyc = 2 * sps
     phi = np.arange(F) / n_cyc
-    T_B2W, q_body, psi = plan.body(phi)
-    T_B2W[..., 2, 3] = 0.0  # the height of {B} is set below from the legs' reach
     q0 = model.standing_joints()
     R6_rest = model.right_arm.fk(q0["right_arm"])[:3, :3]
     arcs = arm_arcs(model.right_arm)
@@ -722,8 +727,8 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         T_B[..., 2, 3] = 0.0
         out = []
         for side in ("right", "left"):
-            T_st, stance = plan.stance_frames(side, fine)
-            c = plan.hip_ceiling((T_B @ model.leg_base(side, qb))[..., :3, 3], plan._ankle_of(T_st))
+            T_st, stance, knee = plan.stance_frames(side, fine)
+            c = plan.hip_ceiling((T_B @ model.leg_base(side, qb))[..., :3, 3], plan._ankle_of(T_st), knee)
             if np.any(np.isnan(c[stance])):
                 raise ValueError("speed is too high for this model or path: a stance foot is out of the "
                                  "leg's reach")
@@ -733,36 +738,46 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
     if uniform_straight:
         # Periodic: one cycle gives the height of {B} for the whole walk.
         phi_c = np.arange(n_cyc) / n_cyc
-        T_B_c, qb_c, _ = plan.body(phi_c)
+        T_B_c, qb_c, psi_c = plan.body(phi_c)
         T_B_c[..., 2, 3] = 0.0
         env_c = _lower_envelope(ceiling(phi_c), w, periodic=True)
-        height = env_c[np.arange(F) % n_cyc]
         T_B_c[..., 2, 3] = env_c
         xp, fp = np.concatenate([phi_c, [1.0]]), np.concatenate([env_c, env_c[:1]])
         plan.height_fn = lambda p: np.interp(np.mod(p, 1.0), xp, fp)
+        height = env_c[np.arange(F) % n_cyc]
     else:
-        env = _lower_envelope(ceiling(phi), w, periodic=False)
-        height = env
-        plan.height_fn = lambda p: np.interp(p, phi, env)
-    T_B2W[..., 2, 3] = height
-    if uniform_straight:
-        feet_c = {side: plan.foot(side, phi_c) for side in ("right", "left")}
-    if not symmetric:
-        feet = {side: plan.foot(side, phi) for side in ("right", "left")}
+        height = _lower_envelope(ceiling(phi), w, periodic=False)
+        plan.height_fn = lambda p: np.interp(p, phi, height)
 
     if symmetric:
-        # One cycle of the right limbs in {B}-relative terms; the whole walk of both sides from it.
-        T6 = _inv(T_B_c @ model.leg_base("right", qb_c)) @ feet_c["right"][0] @ _inv(model.foot_tool)
+        # Uniform straight walking is periodic up to a translation by one stride per cycle: solve the right
+        # leg and arm over one cycle, take the left ones from the half-cycle shift and the mirror
+        # (Sections 3.2, 3.3), pose the figure over that cycle and repeat it along the path.
+        T_F_c, lab_c, _ = plan.foot("right", phi_c)
+        T6 = _inv(T_B_c @ model.leg_base("right", qb_c)) @ T_F_c @ _inv(model.foot_tool)
         q_leg_c = _solve(model.right_leg, T6, q0["right_leg"], "right leg")
         T_A_c = hand_targets(arcs, R6_rest, phi_c, plan.rv_at_phi(phi_c))
         q_arm_c = _solve(model.right_arm, T_A_c, q0["right_arm"], "right arm")
+        half = (np.arange(n_cyc) + sps) % n_cyc
+        R_back_c = T_B_c[..., :3, :3] @ model.back_frame(qb_c)[..., :3, :3]
+        joints_c = {"right_leg": q_leg_c, "left_leg": model.right_leg.mirror_joints(q_leg_c[half]),
+                    "right_arm": q_arm_c, "left_arm": model.right_arm.mirror_joints(q_arm_c[half]),
+                    "body": qb_c, "head": _head_joints(R_back_c, psi_c)}
+        centers_c, rotations_c = model.segment_poses(joints_c, T_B_c)
         idx = np.arange(F) % n_cyc
-        idx_l = (np.arange(F) + sps) % n_cyc
-        joints = {"right_leg": q_leg_c[idx], "left_leg": model.right_leg.mirror_joints(q_leg_c[idx_l]),
-                  "right_arm": q_arm_c[idx], "left_arm": model.right_arm.mirror_joints(q_arm_c[idx_l])}
-        lab_c = feet_c["right"][1]
-        phase = {"right": lab_c[idx], "left": lab_c[idx_l]}
+        _, heading = path.pose_at(0.0)
+        shift = (np.arange(F) // n_cyc)[:, None] * (plan.s_of_phi(1.0) * np.array([np.cos(heading),
+                                                                                      np.sin(heading), 0.0]))
+        joints = {k: v[idx] for k, v in joints_c.items()}
+        T_B2W = T_B_c[idx]
+        T_B2W[..., :3, 3] += shift
+        centers = centers_c[idx] + shift[:, None, :]
+        rotations = rotations_c[idx]
+        phase = {"right": lab_c[idx], "left": lab_c[half][idx]}
     else:
+        T_B2W, q_body, psi = plan.body(phi)
+        T_B2W[..., 2, 3] = height
+        feet = {side: plan.foot(side, phi) for side in ("right", "left")}
         joints, phase = {}, {}
         rv = plan.rv_at_phi(phi)
         S = np.diag([1.0, -1.0, 1.0, 1.0])
@@ -776,11 +791,10 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
                 T_A = S @ T_A @ S  # the mirror image in the left arm's (mirrored) base
             joints[f"{side}_arm"] = _solve(arm, T_A, q0[f"{side}_arm"], f"{side} arm")
             phase[side] = feet[side][1]
-
-    R_back = T_B2W[..., :3, :3] @ model.back_frame(q_body)[..., :3, :3]
-    joints["body"] = q_body
-    joints["head"] = _head_joints(R_back, psi)
-    centers, rotations = model.segment_poses(joints, T_B2W)
+        R_back = T_B2W[..., :3, :3] @ model.back_frame(q_body)[..., :3, :3]
+        joints["body"] = q_body
+        joints["head"] = _head_joints(R_back, psi)
+        centers, rotations = model.segment_poses(joints, T_B2W)
     contact = {side: phase[side] < 3 for side in ("right", "left")}
     times = plan.time_of_phi(phi)
 
@@ -794,7 +808,8 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         "cadence_steps_per_min": 120.0 / float(laws["cycle_s"]),
         "stance_fraction": float(laws["stance_fraction"]),
         "double_support_fraction": float(laws["double_support_fraction"]),
-        "pelvis_height_range_m": (float(height.min()), float(height.max())), "symmetric": bool(symmetric), "uniform_time": bool(path.is_uniform),
+        "pelvis_height_range_m": (float(height.min()), float(height.max())), "symmetric": bool(symmetric),
+        "uniform_time": bool(path.is_uniform),
         "steps": steps, "samples_per_step": sps,
     }
     return Motion(times=times, segments=SEGMENTS, centers=centers, semi_axes=model.semi_axes,

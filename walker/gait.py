@@ -54,7 +54,7 @@ T_OVER_ANKLE = 0.25
 HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
 
 #: Horizontal lead of the hip over the flat foot's ankle at heel off, in units of Ht (~12 deg of shank lean).
-HEEL_OFF_LEAD = 0.2
+HEEL_OFF_LEAD = 0.17
 
 #: Half-width (cycles) of the smoothing that turns the legs' reach ceiling into the height of {B}.
 ENVELOPE_HALF_WIDTH = 0.02
@@ -533,6 +533,10 @@ class _Plan:
         fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
         up = -L1 * np.cos(a_th) - L2 * np.cos(a_sh)
         lat = _hermite(u, v0[..., 1], v1[..., 1], dv0[..., 1], dv1[..., 1])
+        # keep the hip-ankle distance of the planar leg when adding the lateral offset
+        d_p = np.hypot(fwd, up)
+        shrink = np.sqrt(np.maximum(d_p * d_p - lat * lat, 0.0)) / d_p
+        fwd, up = fwd * shrink, up * shrink
         # foot pitch (toe down) from Boulic's ankle flexion on this shank, corrected at the ends
         ank = sag[..., 2]
         raw = -(a_sh + ank[..., 0])

@@ -49,7 +49,14 @@ def test_profiles_are_the_joint_angles_in_degrees():
     x, q = joint_profiles(m, "leg")
     assert x[0] == 0.0 and x[-1] == pytest.approx(100.0) and len(x) == 26
     np.testing.assert_allclose(q["right"], np.degrees(m.joints["right_leg"][:26]), atol=1e-12)
-    np.testing.assert_allclose(q["left"], np.degrees(m.joints["left_leg"][:26]), atol=1e-12)
+    _, raw = joint_profiles(m, "leg", mirror_left=False)
+    np.testing.assert_allclose(raw["left"], np.degrees(m.joints["left_leg"][:26]), atol=1e-12)
+    # Mirrored left: c - q (legs c = 180, 0, 180, 0, 180, 180 deg), on the branch nearest the right curve.
+    c = np.array([180.0, 0, 180, 0, 180, 180])
+    want = c - np.degrees(m.joints["left_leg"][:26])
+    turns = (q["left"] - want) / 360.0
+    np.testing.assert_allclose(turns, np.round(turns), atol=1e-12)
+    assert np.all(np.abs(q["left"].mean(axis=0) - q["right"].mean(axis=0)) <= 180.0 + 1e-9)
     t, q_all = joint_profiles(m, "arm", cycle=False)
     np.testing.assert_array_equal(t, m.times)
     assert q_all["left"].shape == (60, 6)
@@ -76,8 +83,10 @@ def test_figure_layout_and_line_data():
     knee = axes[3 * 2]  # row 3 (theta4), column 0 (legs)
     right, left = knee.get_lines()[:2]
     np.testing.assert_allclose(right.get_ydata(), np.degrees(m.joints["right_leg"][:26, 3]))
+    np.testing.assert_allclose(left.get_ydata(), -np.degrees(m.joints["left_leg"][:26, 3]))
     np.testing.assert_allclose(left.get_xdata()[[0, -1]], [0.0, 100.0])
     assert right.get_label() == "right" and left.get_linestyle() == "--"
+    assert left.get_label() == "left, mirrored (c − θ)"
     toe = knee.get_lines()[2]  # right toe off: first swing frame, t = 0.6 s of the 1 s cycle
     assert toe.get_xdata()[0] == pytest.approx(60.0)
     assert axes[1].get_title() == "Arms (cf. Fig. 10)"
@@ -142,3 +151,15 @@ def test_real_walk_cycle_and_toe_off():
     np.testing.assert_allclose(right.get_ydata(), np.degrees(m.joints["right_leg"][:, 3]), atol=1e-9)
     toe_off = knee.get_lines()[2].get_xdata()[0]
     assert abs(toe_off - 100 * m.meta["stance_fraction"]) <= 100 / (m.n_frames - 1)
+
+
+def test_real_walk_mirrored_left_is_the_right_half_a_cycle_later():
+    """Symmetric straight walking (paper Secs. 3.2-3.3): mirrored, the left profile is the right one shifted
+    by half a cycle (one step, 25 samples), for legs and arms."""
+    from walker import HumanModel, walk
+
+    m = walk(HumanModel(height=1.75), 1.3, 2, samples_per_step=25)
+    assert m.meta.get("symmetric") is True
+    for limb in ("leg", "arm"):
+        _, q = joint_profiles(m, limb, cycle=False)
+        np.testing.assert_allclose(q["left"][25:], q["right"][:-25], atol=1e-6)

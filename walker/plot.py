@@ -12,6 +12,8 @@ from typing import Sequence
 import numpy as np
 
 from ._validation import check_int, check_range
+from .dual_elbow import DualElbowChain
+from .elbow import ElbowChain
 from .motion import Motion, write_atomic
 
 __all__ = ["FORMATS", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles"]
@@ -19,6 +21,8 @@ __all__ = ["FORMATS", "gait_cycle_frames", "joint_profiles", "plot_joint_profile
 #: File suffixes accepted by ``plot_joint_profiles(path=...)`` and the matplotlib format used for each.
 FORMATS: dict[str, str] = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 _LIMB_TITLES = {"leg": "Legs (cf. Fig. 9)", "arm": "Arms (cf. Fig. 10)"}
+#: Offsets c of the left/right mirror map q_right = c - q_left (paper Figs. 5b, 7b: same motion, opposite signs).
+_MIRROR_OFFSETS = {"leg": DualElbowChain.mirror_offsets, "arm": ElbowChain.mirror_offsets}
 _HEEL_STRIKE = 0
 _SWING = 3
 
@@ -61,16 +65,22 @@ def gait_cycle_frames(motion: Motion, side: str = "right") -> tuple[int, int]:
     return i0, int(np.argmin(np.abs(times - t1)))
 
 
-def _unwrap_deg(q_rad: np.ndarray) -> np.ndarray:
-    """Degrees, continuous over frames (no +-180 jumps), shifted by whole turns so the mean is in (-180, 180]."""
+def _unwrap_deg(q_rad: np.ndarray, near_deg: np.ndarray | None = None) -> np.ndarray:
+    """Degrees, continuous over frames (no +-180 jumps), shifted by whole turns so that the mean is in
+    (-180, 180], or within 180 of ``near_deg`` (per column) when given."""
     deg = np.degrees(np.unwrap(q_rad, axis=0))
-    turns = np.round(deg.mean(axis=0) / 360.0)
-    return deg - 360.0 * turns
+    ref = 0.0 if near_deg is None else near_deg
+    return deg - 360.0 * np.round((deg.mean(axis=0) - ref) / 360.0)
 
 
-def joint_profiles(motion: Motion, limb: str, *, cycle: bool = True) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def joint_profiles(motion: Motion, limb: str, *, cycle: bool = True,
+                   mirror_left: bool = True) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The data behind one column of the plot: x (% of the right gait cycle, or seconds) and, for
     ``"right"``/``"left"``, the (N, 6) joint angles of that ``limb`` (``"leg"`` or ``"arm"``) in degrees.
+
+    With ``mirror_left`` the left limb is shown in the right limb's convention, c - q (the chains'
+    ``mirror_offsets``: legs c = (180, 0, 180, 0, 180, 180) deg, arms (180, 180, 0, 180, 0, 180) deg), so
+    in symmetric walking the two curves coincide up to half a cycle; without it, the raw left joint values.
 
     Raises
     ------
@@ -86,18 +96,23 @@ def joint_profiles(motion: Motion, limb: str, *, cycle: bool = True) -> tuple[np
     else:
         i0, i1 = 0, len(times) - 1
         x = times.copy()
-    out = {}
+    raw = {}
     for side in ("right", "left"):
         key = f"{side}_{limb}"
         if key not in motion.joints:
             raise ValueError(f"motion.joints must hold {key!r} to plot the {limb} profiles")
-        q = np.asarray(motion.joints[key], dtype=np.float64)
-        out[side] = _unwrap_deg(q)[i0:i1 + 1]
-    return x, out
+        raw[side] = np.asarray(motion.joints[key], dtype=np.float64)
+    right = _unwrap_deg(raw["right"])
+    if mirror_left:
+        left = _unwrap_deg(_MIRROR_OFFSETS[limb] - raw["left"], near_deg=right.mean(axis=0))
+    else:
+        left = _unwrap_deg(raw["left"])
+    return x, {"right": right[i0:i1 + 1], "left": left[i0:i1 + 1]}
 
 
 def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs: Sequence[str] = ("leg", "arm"),
-                        overwrite: bool = False, dpi: int = 100, figsize: tuple[float, float] | None = None):
+                        mirror_left: bool = True, overwrite: bool = False, dpi: int = 100,
+                        figsize: tuple[float, float] | None = None):
     """Joint angles θ1..θ6 of the legs and arms, right (solid) and left (dashed), in degrees.
 
     Parameters
@@ -108,6 +123,7 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     cycle : True: one gait cycle, x in % from a right heel strike to the next (:func:`gait_cycle_frames`);
         vertical lines mark each foot's toe off. False: the whole motion, x in seconds.
     limbs : columns, from ``"leg"`` and ``"arm"``.
+    mirror_left : show the left limb in the right limb's convention, c - θ (see :func:`joint_profiles`).
     overwrite : replace an existing ``path``.
     dpi, figsize : raster resolution and figure size in inches (default 4.5 wide per column, 11 tall).
 
@@ -142,7 +158,7 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     except ImportError as exc:
         raise ImportError('walker.plot needs matplotlib, an optional extra: pip install "walker[plot]"') from exc
 
-    columns = [joint_profiles(motion, limb, cycle=cycle) for limb in limbs]
+    columns = [joint_profiles(motion, limb, cycle=cycle, mirror_left=mirror_left) for limb in limbs]
     if figsize is None:
         figsize = (4.5 * len(limbs), 11.0)
     fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
@@ -161,10 +177,15 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
         for j in range(6):
             ax = axes[j, c]
             ax.plot(x, q["right"][:, j], "-", color="tab:red", label="right")
-            ax.plot(x, q["left"][:, j], "--", color="tab:blue", label="left")
+            ax.plot(x, q["left"][:, j], "--", color="tab:blue",
+                    label="left, mirrored (c − θ)" if mirror_left else "left")
             for side, style in (("right", "-"), ("left", "--")):
                 if side in toe_off:
                     ax.axvline(x[toe_off[side]], color="0.6", lw=0.8, ls=style)
+            both = np.concatenate([q["right"][:, j], q["left"][:, j]])
+            mid = 0.5 * (both.max() + both.min())
+            if both.max() - both.min() < 2.0:  # a constant joint: show +-1 deg, not rounding noise
+                ax.set_ylim(mid - 1.0, mid + 1.0)
             ax.set_ylabel(rf"$\theta_{j + 1}$ (deg)")
             ax.grid(True, lw=0.3)
         axes[-1, c].set_xlabel("% gait cycle (right heel strike = 0)" if cycle else "time (s)")

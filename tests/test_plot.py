@@ -163,3 +163,13 @@ def test_real_walk_mirrored_left_is_the_right_half_a_cycle_later():
     for limb in ("leg", "arm"):
         _, q = joint_profiles(m, limb, cycle=False)
         np.testing.assert_allclose(q["left"][25:], q["right"][:-25], atol=1e-6)
+
+
+def test_importing_walker_does_not_import_matplotlib():
+    """matplotlib is an optional extra: only making a plot imports it."""
+    import subprocess
+
+    code = "import sys, walker, walker.plot; print('matplotlib' in sys.modules)"
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
+    assert out.stdout.strip() == "False"

@@ -245,7 +245,7 @@ def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str
                              "motion.segments differ from walker.SEGMENTS")
         parents = PARENTS
     root, children = _tree(parents, S)
-    for k, name in enumerate(names):
+    for name in names:
         if not name or any(ch.isspace() for ch in name):
             raise ValueError(f"motion.segments names must be non-empty without spaces for BVH, got {name!r}")
     dt = _frame_time(motion.times, frame_time_s)

@@ -27,7 +27,7 @@ from mitsuba_scenes import reference  # noqa: E402
 from mitsuba_scenes.exr import write_exr  # noqa: E402
 from mitsuba_scenes.mitsuba import ensure_variant, scene_dict_from  # noqa: E402
 from mitsuba_scenes.preview import to_srgb8  # noqa: E402
-from mitsuba_scenes.render import _box_downscale, aux_channels, render_sequence  # noqa: E402
+from mitsuba_scenes.render import _box_downscale, aux_channels, default_workers, render_sequence  # noqa: E402
 from mitsuba_scenes.scene import describe  # noqa: E402
 
 
@@ -132,6 +132,18 @@ def main(argv=None) -> int:
                   f"[describe {tm['describe']:.2f} s, frames {tm['frames_wall']:.2f} s, previews "
                   f"{tm['previews']:.2f} s; per frame: render {1e3 * tm['sum_render'] / n:.0f} ms, "
                   f"EXR {1e3 * tm['sum_exr'] / n:.0f} ms]")
+        print("\nworkers=1 vs 2 by sequence length (zip, previews on) -> render.default_workers threshold:")
+        for w_, h_ in ((320, 240), (width, height)):
+            for count in (8, 16, 32):
+                row = []
+                for workers in (1, 2):
+                    out = tmp / "cross"
+                    shutil.rmtree(out, ignore_errors=True)
+                    t = time.perf_counter()
+                    render_sequence(motion, out, "45", w_, h_, frames[:count], workers=workers, progress=False)
+                    row.append(time.perf_counter() - t)
+                print(f"  {w_}x{h_} {count:3d} frames: workers=1 {row[0]:6.2f} s, workers=2 {row[1]:6.2f} s, "
+                      f"default picks {default_workers(count, w_, h_)}")
         print("\npool start-up (2 spawn workers importing mitsuba, 2 frames):")
         out = tmp / "startup"
         t = time.perf_counter()

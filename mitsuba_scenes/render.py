@@ -74,8 +74,12 @@ def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
         return out
     distance, ids = reference.hits(scene)  # primary hits only: no shading, no shadow rays
     if depth:
-        f = scene.camera.basis()[0]
-        cos = scene.camera.rays() @ f
+        cam = scene.camera
+        tx, ty = cam.tan_half_fov()
+        # cosine to the optical axis of the pixel-centre ray d = normalize(f + x r + y v): 1 / sqrt(1 + x^2 + y^2)
+        x = (2.0 * (np.arange(cam.width) + 0.5) / cam.width - 1.0) * tx
+        y = (1.0 - 2.0 * (np.arange(cam.height) + 0.5) / cam.height) * ty
+        cos = 1.0 / np.sqrt(1.0 + x[None, :] ** 2 + y[:, None] ** 2)
         out["depth"] = np.where(np.isfinite(distance), distance * cos, np.inf).astype(np.float32)
     if segment_ids:
         out["segment_id"] = (ids.astype(np.int64) + 1).astype(np.uint32)

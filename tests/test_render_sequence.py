@@ -112,8 +112,11 @@ def test_depth_and_segment_ids_match_the_analytic_tracer(motion, tmp_path):
     fs = describe(motion, 1, "side", W, H)
     ref = reference.render(fs)
     f = fs.camera.basis()[0]
-    z = np.where(np.isfinite(ref.depth), ref.depth * (fs.camera.rays() @ f), np.inf).astype(np.float32)
-    assert np.array_equal(im.depth, z)
+    z = np.where(np.isfinite(ref.depth), ref.depth * (fs.camera.rays() @ f), np.inf)
+    assert np.array_equal(np.isinf(im.depth), np.isinf(z))
+    # Z = distance along the ray x cos(angle to the optical axis); the two float64 routes to the cosine
+    # differ by rounding only, far below the float32 storage step (rtol 6e-8)
+    np.testing.assert_allclose(im.depth[np.isfinite(z)], z[np.isfinite(z)], rtol=2e-7, atol=0)
     assert np.array_equal(im.segment_id, (ref.segment_id + 1).astype(np.uint32))
     assert im.attributes["segment_names"] == [*fs.names, "floor"]
     figure = (im.segment_id >= 1) & (im.segment_id <= 16)

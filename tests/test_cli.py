@@ -151,3 +151,26 @@ def test_parse_size():
     for bad in ("640", "x480", "axb", "640x480x3", "-1x5"):
         with pytest.raises(ValueError, match="--size"):
             parse_size(bad)
+
+
+def test_quick_start_defaults():
+    """`walker render --out frames/` alone: a short walk (4 steps x 25 frames) at 640x480, view 45, previews."""
+    from mitsuba_scenes.cli import build_parser
+
+    a = build_parser().parse_args(["render", "--out", "frames/"])
+    assert (a.size, a.view, a.steps, a.samples_per_step, a.speed, a.height_m) == ("640x480", "45", 4, 25, 1.3, 1.75)
+    assert not (a.no_preview or a.depth or a.segment_ids or a.overwrite or a.fixed)
+    assert a.workers is None and a.compression == "zip"
+
+
+def test_cli_and_helpers_do_not_import_mitsuba():
+    import subprocess
+    import sys
+
+    code = ("import sys; import mitsuba_scenes.cli as c, mitsuba_scenes.sweeps, mitsuba_scenes.exr, "
+            "mitsuba_scenes.preview, mitsuba_scenes.render; "
+            "rc = c.main(['render', '--help']); assert rc == 0; "
+            "bad = [m for m in ('mitsuba', 'drjit') if m in sys.modules]; assert not bad, bad")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert r.returncode == 0, r.stderr

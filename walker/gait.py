@@ -50,6 +50,10 @@ T_FOOT_FLAT = 0.08
 #: Phase at which the flat stance foot's ankle lies below the hip's mean track (places the footprints).
 T_OVER_ANKLE = 0.25
 
+#: Stance knee profile (``stance_knee``): loading-response bump and push-off rise, radians.
+LOADING_KNEE_RAD = np.deg2rad(12.0)
+PUSH_OFF_KNEE_RAD = np.deg2rad(30.0)
+
 #: Largest toe-up foot pitch at heel strike, radians.
 HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
 
@@ -73,8 +77,10 @@ SWING_REACH_SOFT_M = 0.03
 #: swing (n = 6: to 33 % at u = 0.3).
 BLEND_ORDER = 6
 
-#: Samples per frame interval at which the legs' reach ceiling of {B}'s height is evaluated.
-CEILING_OVERSAMPLING = 5
+#: Phase grid (samples per cycle) on which the height of {B} is planned, and the oversampling of the legs'
+#: reach ceiling within each grid interval.
+HEIGHT_GRID_PER_CYCLE = 200
+CEILING_OVERSAMPLING = 3
 
 #: Width (metres) of the smooth maximum that raises the swing foot above its clearance.
 CLEARANCE_SMOOTH_M = 0.01
@@ -213,8 +219,11 @@ def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
     rv = np.asarray(rv, dtype=np.float64)
     u = np.clip((rv - 1.3) / 1.7, 0.0, None)
     one = np.ones_like(u)
-    hip = pchip_periodic(np.stack([-0.1 + 0.2 * u, 0.5 * one, 0.9 * one], -1),
-                         np.stack([25 + 5 * u, -15 * one, 25 + 6 * u], -1), t)
+    # In regime b the hip's first and last points coincide (x = -0.1 = 0.9 - 1); regime c separates them.
+    # A tiny separation in regime b gives the limit of regime c, so the curve is continuous at rv = 1.3.
+    uh = np.maximum(u, 1e-7)
+    hip = pchip_periodic(np.stack([-0.1 + 0.2 * uh, 0.5 * one, 0.9 * one], -1),
+                         np.stack([25 + 5 * uh, -15 * one, 25 + 6 * uh], -1), t)
     knee = pchip_periodic(np.stack([0.17 - 0.05 * u, 0.4 * one, 0.75 - 0.05 * u, 1 - 0.03 * u], -1),
                           np.stack([3 + 22 * u, 3 * one, 70 - 5 * u, 3 + 3 * u], -1), t)
     sf = np.broadcast_to(np.asarray(stance_fraction, dtype=np.float64), u.shape)
@@ -233,7 +242,7 @@ def stance_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
     t = np.asarray(t, dtype=np.float64)
     load = np.where(t < 0.3, np.sin(np.pi * t / 0.3) ** 2, 0.0)
     u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, 1.0)
-    return KNEE_MIN_FLEXION_RAD + np.deg2rad(12.0) * load + np.deg2rad(30.0) * u * u
+    return KNEE_MIN_FLEXION_RAD + LOADING_KNEE_RAD * load + PUSH_OFF_KNEE_RAD * u * u
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -721,12 +730,13 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
     q0 = model.standing_joints()
     R6_rest = model.right_arm.fk(q0["right_arm"])[:3, :3]
     arcs = arm_arcs(model.right_arm)
-    w = int(np.ceil(ENVELOPE_HALF_WIDTH * n_cyc))
+    n_grid = HEIGHT_GRID_PER_CYCLE
+    w = int(np.ceil(ENVELOPE_HALF_WIDTH * n_grid))
 
     def ceiling(phi_):
         # The legs' reach ceiling of {B}'s height, its minimum over each frame's neighbourhood (+-1/2 frame,
         # oversampled) so the height interpolated between frames stays reachable too.
-        fine = phi_[:, None] + np.linspace(-0.5, 0.5, CEILING_OVERSAMPLING) / n_cyc
+        fine = phi_[:, None] + np.linspace(-0.5, 0.5, CEILING_OVERSAMPLING) / n_grid
         T_B, qb, _ = plan.body(fine)
         T_B[..., 2, 3] = 0.0
         out = []
@@ -739,19 +749,19 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
             out.append(np.where(stance, c, np.inf))
         return np.minimum(*out).min(axis=-1)
 
+    # The height of {B} on a fixed phase grid (independent of the sampling), interpolated to the frames.
     if uniform_straight:
-        # Periodic: one cycle gives the height of {B} for the whole walk.
+        grid = np.arange(n_grid) / n_grid
+        env = _lower_envelope(ceiling(grid), w, periodic=True)
+        xp, fp = np.concatenate([grid, [1.0]]), np.concatenate([env, env[:1]])
+        plan.height_fn = lambda p: np.interp(np.mod(p, 1.0), xp, fp)
         phi_c = np.arange(n_cyc) / n_cyc
         T_B_c, qb_c, psi_c = plan.body(phi_c)
-        T_B_c[..., 2, 3] = 0.0
-        env_c = _lower_envelope(ceiling(phi_c), w, periodic=True)
-        T_B_c[..., 2, 3] = env_c
-        xp, fp = np.concatenate([phi_c, [1.0]]), np.concatenate([env_c, env_c[:1]])
-        plan.height_fn = lambda p: np.interp(np.mod(p, 1.0), xp, fp)
-        height = env_c[np.arange(F) % n_cyc]
     else:
-        height = _lower_envelope(ceiling(phi), w, periodic=False)
-        plan.height_fn = lambda p: np.interp(p, phi, height)
+        grid = np.arange(int(np.ceil(phi[-1] * n_grid)) + 1) / n_grid
+        env = _lower_envelope(ceiling(grid), w, periodic=False)
+        plan.height_fn = lambda p: np.interp(p, grid, env)
+    height = plan.height_fn(phi)
 
     if symmetric:
         # Uniform straight walking is periodic up to a translation by one stride per cycle: solve the right

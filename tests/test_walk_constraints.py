@@ -1,0 +1,243 @@
+"""Constraints of issue 3 §4 checked on every frame of several walks: 0.8-1.8 m/s, statures 1.5-1.95 m,
+straight, turning (corners and a curve of many short segments) and with a speed change.
+
+Everything is measured on the returned Motion (its ellipsoid poses and joints), independently of the
+planner's own bookkeeping. Gait norms cited from ../shared/notes/gait.md §2.
+"""
+
+import numpy as np
+import pytest
+
+import walker
+from walker.dh import wrap_angle
+
+SPS = 40
+_ARC = np.linspace(0.0, 1.6, 17)
+
+WALKS = {
+    "straight_175_13": (1.75, 1.3, 6, None),
+    "straight_150_18": (1.50, 1.8, 6, None),
+    "straight_195_08": (1.95, 0.8, 6, None),
+    "corners_175_13": (1.75, 1.3, 10, walker.Path([[0, 0], [3, 0], [5, 2], [5, 6]], 1.3)),
+    "right_turn_150_17": (1.50, 1.7, 8, walker.Path([[0, 0], [3, 0], [5, -2]], 1.7)),
+    "curve_160_11": (1.60, 1.1, 10, walker.Path(np.c_[3 * np.sin(_ARC), 3 - 3 * np.cos(_ARC)], 1.1)),
+    "speed_change_185": (1.85, 1.0, 12, walker.Path([[0, 0], [4, 0], [9, 0]], [1.0, 1.6], transition_m=2.0)),
+}
+USUAL_SPEED = ("straight_175_13", "corners_175_13")
+
+_cache = {}
+
+
+def get(name):
+    if name not in _cache:
+        height, speed, steps, path = WALKS[name]
+        model = walker.HumanModel(height)
+        _cache[name] = (model, walker.walk(model, speed, steps, SPS, path=path))
+    return _cache[name]
+
+
+def lowest_z(motion):
+    """Independent analytic lowest point of every ellipsoid, (F, 16): z_c - sqrt(sum_k (R_zk a_k)^2)."""
+    a = motion.semi_axes
+    return motion.centers[..., 2] - np.sqrt(np.einsum("fsk,sk->fs", motion.rotations[..., 2, :] ** 2, a * a))
+
+
+FOOT = {"right": walker.SEGMENTS.index("right_foot"), "left": walker.SEGMENTS.index("left_foot")}
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_every_joint_within_limits(name):
+    model, m = get(name)
+    for side in ("right", "left"):
+        assert np.all(getattr(model, f"{side}_leg").within_limits(m.joints[f"{side}_leg"])), side
+        assert np.all(getattr(model, f"{side}_arm").within_limits(m.joints[f"{side}_arm"])), side
+    for key, lim in (("body", model.body_limits), ("head", model.head_limits)):
+        q = m.joints[key]
+        assert np.all((q >= lim[:, 0]) & (q <= lim[:, 1])), key
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_no_ellipsoid_below_the_floor(name):
+    _, m = get(name)
+    assert lowest_z(m).min() >= -1e-3
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_a_foot_is_on_the_floor_in_every_frame(name):
+    """Section 4.1: at all times at least one foot touches the floor (lowest point within 1 mm of z = 0), and
+    the contact flags agree with the geometry."""
+    _, m = get(name)
+    low = lowest_z(m)
+    feet = np.stack([low[:, FOOT["right"]], low[:, FOOT["left"]]], axis=1)
+    assert np.all(feet.min(axis=1) <= 1e-3)
+    for side in ("right", "left"):
+        on = m.contact[side]
+        assert np.all(np.abs(low[on, FOOT[side]]) <= 1e-3)
+    assert np.all(m.contact["right"] | m.contact["left"])
+
+
+def _runs(mask):
+    """(start, stop) index pairs of the runs of True in a 1-D bool array."""
+    d = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return list(zip(np.where(d == 1)[0], np.where(d == -1)[0]))
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_flat_stance_foot_does_not_slide(name):
+    """Phase 1 (foot flat): the foot ellipsoid moves less than 1 cm per stance and stays level."""
+    _, m = get(name)
+    n_stances = 0
+    for side in ("right", "left"):
+        for a, b in _runs(m.phase[side] == 1):
+            c = m.centers[a:b, FOOT[side]]
+            assert np.linalg.norm(c - c[0], axis=1).max() < 0.01
+            R = m.rotations[a:b, FOOT[side]]
+            np.testing.assert_allclose(R[:, 2, 2], 1.0, atol=1e-9)  # sole horizontal
+            n_stances += 1
+    assert n_stances >= 4
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_no_branch_flips_joint_rates_and_accelerations_bounded(name):
+    """Joint change per frame, across steps and at corners, stays below 25 rad/s and the finite-difference
+    acceleration below 3000 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). The largest
+    values occur in the knee at heel strike (see the report); elsewhere the motion is much smoother."""
+    _, m = get(name)
+    dt = np.diff(m.times)
+    for key in walker.JOINT_GROUPS:
+        dq = wrap_angle(np.diff(m.joints[key], axis=0)) / dt[:, None]
+        acc = np.diff(dq, axis=0) / dt[1:, None]
+        assert np.abs(dq).max() < 25.0, key
+        assert np.abs(acc).max() < 3000.0, key
+
+
+def _heel_strikes(m):
+    """Sorted (frame, side) of every heel strike after the first frame."""
+    out = []
+    for side in ("right", "left"):
+        p = m.phase[side]
+        out += [(i, side) for i in np.where((p[1:] == 0) & (p[:-1] == 3))[0] + 1]
+    return sorted(out)
+
+
+@pytest.mark.parametrize("name", USUAL_SPEED)
+def test_stance_and_double_support_fractions(name):
+    """gait.md §2.1: stance ~60 % of the cycle, both feet down ~20-24 % in total (Boulic gives 62-63 % and
+    25 % at 1.3 m/s, 1.75 m). Measured from the contact flags over whole cycles."""
+    _, m = get(name)
+    n = (m.n_frames - 1) // (2 * SPS) * 2 * SPS
+    stance = np.mean([m.contact[s][:n].mean() for s in ("right", "left")])
+    double = (m.contact["right"][:n] & m.contact["left"][:n]).mean()
+    assert 0.58 <= stance <= 0.66
+    assert 0.18 <= double <= 0.28
+
+
+@pytest.mark.parametrize("name", USUAL_SPEED)
+def test_cadence_and_step_length_at_usual_speed(name):
+    """gait.md §2.1 at the usual speed (~1.3 m/s): cadence 100-120 steps/min (Murtagh 2020 ~117), step length
+    ~0.41-0.45 H (pedometer rule), stride 1.3-1.5 m. Measured from heel-strike times and foot positions."""
+    model, m = get(name)
+    hs = _heel_strikes(m)
+    t = m.times[[i for i, _ in hs]]
+    cadence = 60.0 / np.diff(t)
+    assert np.all((cadence > 100) & (cadence < 125))
+    # step length: distance between the two feet's heel strike positions (foot ellipsoid centres)
+    pos = np.array([m.centers[i, FOOT[s]] for i, s in hs])
+    step = np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1)
+    # the feet are hip_width apart sideways; the step length is the forward part
+    fwd = np.sqrt(np.maximum(step ** 2 - model.hip_width ** 2, 0))
+    assert np.all((fwd > 0.38 * model.height) & (fwd < 0.47 * model.height))
+
+
+def test_faster_walking_means_longer_and_quicker_steps():
+    """Boulic's laws (and gait norms): step length and cadence grow with speed for one stature."""
+    model = walker.HumanModel(1.75)
+    metas = [walker.walk(model, v, 2, 10).meta for v in (0.8, 1.1, 1.4, 1.7, 2.0)]
+    steps = [mt["step_m"] for mt in metas]
+    cad = [mt["cadence_steps_per_min"] for mt in metas]
+    assert np.all(np.diff(steps) > 0) and np.all(np.diff(cad) > 0)
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_swing_knee_flexion_peak(name):
+    """gait.md §2.3: knee flexion peaks at 60-70 deg in swing (Boulic: 67-70 deg); we accept 55-75."""
+    _, m = get(name)
+    for side, sign in (("right", -1.0), ("left", 1.0)):
+        knee = np.rad2deg(sign * m.joints[f"{side}_leg"][:, 3])
+        for a, b in _runs(m.phase[side] == 3):
+            if b - a >= 0.35 * 2 * SPS:  # whole swings only
+                assert 55.0 <= knee[a:b].max() <= 75.0
+
+
+def _in_body(m, seg):
+    """Position of an ellipsoid centre in {B}, (F, 3)."""
+    T = m.body
+    return np.einsum("fji,fj->fi", T[:, :3, :3], m.centers[:, seg] - T[:, :3, 3])
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_arms_swing_against_the_legs(name):
+    """Section 4.1: each arm moves forward with the opposite leg. The forward position of the right hand in
+    {B} correlates with that of the left foot (and against the right foot)."""
+    _, m = get(name)
+    rh = _in_body(m, walker.SEGMENTS.index("right_hand"))[:, 0]
+    lf = _in_body(m, FOOT["left"])[:, 0]
+    rf = _in_body(m, FOOT["right"])[:, 0]
+    assert np.corrcoef(rh, lf)[0, 1] > 0.7
+    assert np.corrcoef(rh, rf)[0, 1] < -0.7
+    lh = _in_body(m, walker.SEGMENTS.index("left_hand"))[:, 0]
+    assert np.corrcoef(lh, rf)[0, 1] > 0.7
+
+
+def test_arm_arcs_of_figure_10():
+    """Section 4.1 / Figure 10: the hand moves on an arc of radius R1 about the shoulder behind the body and on
+    an arc of radius R2 about the middle of the upper arm in front, with the paper's radius ranges and arc
+    angles (at most 30 deg, then 30-45 deg)."""
+    model, m = get("straight_175_13")
+    arm = model.right_arm
+    L1, L2, L3 = arm.L1, arm.L2, arm.L3
+    q = m.joints["right_arm"]
+    T = arm.fk(q)  # tool point = the hand's end point, in {A}
+    p = T[:, :3, 3]
+    mid = np.array([-L1 / 2, 0.0, 0.0])  # middle of the hanging upper arm (x0 up)
+    behind = p[:, 2] < 0
+    r1 = np.linalg.norm(p[behind], axis=1)
+    r2 = np.linalg.norm(p[~behind] - mid, axis=1)
+    assert np.ptp(r1) < 1e-9 and np.ptp(r2) < 1e-9
+    assert L1 + L2 < r1[0] < L1 + L2 + L3
+    assert L1 / 2 + L2 < r2[0] < L1 / 2 + L2 + L3
+    back = np.rad2deg(np.arctan2(-p[behind, 2], -p[behind, 0])).max()
+    fwd = np.rad2deg(np.arctan2(p[~behind, 2], -(p[~behind, 0] - mid[0]))).max()
+    assert 0 < back <= 30.0 + 1e-9
+    assert 30.0 <= fwd <= 45.0
+
+
+def test_speed_change_changes_step_length_smoothly():
+    """A speed change between segments (blended over 2 m of path) changes step length and duration gradually:
+    no single step takes half of the change (a jump would take all of it)."""
+    model, m = get("speed_change_185")
+    hs = _heel_strikes(m)
+    pos = np.array([m.centers[i, FOOT[s]][0] for i, s in hs])
+    step = np.diff(pos)
+    dur = np.diff(m.times[[i for i, _ in hs]])
+    assert step[-1] > step[0] * 1.15 and dur[-1] < dur[0]
+    assert np.abs(np.diff(step)).max() < 0.5 * (step[-1] - step[0])
+    assert np.abs(np.diff(dur)).max() < 0.5 * (dur[0] - dur[-1])
+    # frames are uniform in gait phase, so time steps change with the speed
+    assert m.meta["uniform_time"] is False
+
+
+@pytest.mark.parametrize("name", ["corners_175_13", "curve_160_11", "right_turn_150_17"])
+def test_body_heading_turns_smoothly_and_follows_the_path(name):
+    _, m = get(name)
+    path = WALKS[name][3]
+    heading = np.unwrap(np.arctan2(m.body[:, 1, 0], m.body[:, 0, 0]))
+    rate = np.diff(heading) / np.diff(m.times)
+    # no jump at a corner: {B} turns at most at speed / fillet radius
+    assert np.abs(rate).max() <= WALKS[name][1] / path.corner_radius * 1.01
+    assert np.abs(heading[-1] - heading[0]) > 0.5
+    # {B} stays within the pelvis' lateral sway (~3.2 cm, gait.md §1.3) of the path's centre line
+    s = np.linspace(0, path.length_m + 10, 20001)
+    xy, _ = path.pose_at(s)
+    d = np.linalg.norm(m.body[:, None, :2, 3] - xy[None], axis=2).min(axis=1)
+    assert d.max() < 0.05

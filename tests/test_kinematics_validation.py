@@ -376,3 +376,21 @@ def test_ik_nearest_input_validation(name):
         chain.ik_nearest(T[None], np.zeros(5))
     with pytest.raises(ValueError, match="^q_prev"):
         chain.ik_nearest(T[None], np.full(6, np.nan))
+
+
+@pytest.mark.parametrize("name", ["elbow_ideal", "dual_ideal"])
+def test_fully_folded_ideal_limb_round_trip(name):
+    """Regression: with L1 == L2 nearly folded (|BH| ~ 1e-9 m, e.g. q3 = 3.14159265) the elbow/knee offset
+    vector (L1 + L2 c, L2 s) loses its norm to cancellation; normalising it by |BH| once gave non-rotations
+    and pose errors of order 1."""
+    chain = CHAINS[name]
+    q = np.random.default_rng(12).uniform(-np.pi, np.pi, (2000, 6))
+    rng = np.random.default_rng(13)
+    q[:, 2 if is_elbow(chain) else 3] = np.pi - rng.choice([0.0, 1e-10, 1e-9, 3.6e-9, 1e-8], size=2000)
+    q[::3, 1 if is_elbow(chain) else 5] = 0.0
+    T = chain.fk(q)
+    Q = chain.ik(T)
+    valid = ~np.isnan(Q[..., 0])
+    assert valid.any(axis=-1).all()
+    assert_pose_equal(chain.fk(Q[valid]), np.broadcast_to(T[:, None], Q.shape[:2] + (4, 4))[valid],
+                      atol_m=1e-9, atol_rad=1e-9)

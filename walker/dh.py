@@ -607,11 +607,17 @@ def unit_or_x(x: np.ndarray, y: np.ndarray, norm: np.ndarray, tol: float):
 def elbow_angle(dist2: np.ndarray, L1: float, L2: float):
     """(cos, sin >= 0) of the relative angle of two links L1, L2 whose far ends are sqrt(dist2) apart.
 
-    NaN where the distance is outside [|L1 - L2|, L1 + L2] beyond ``REACH_TOL`` (never clamped further).
+    The sine comes from the product form sqrt((d^2 - (L1 - L2)^2) ((L1 + L2)^2 - d^2)) / (2 L1 L2) rather
+    than sqrt(1 - cos^2), so it stays accurate when the limb is almost folded (d ~ |L1 - L2|). NaN where the
+    distance is outside [|L1 - L2|, L1 + L2] beyond ``REACH_TOL`` in the cosine (never clamped further).
     """
-    c = (dist2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-    c = np.where(np.abs(c) <= 1.0 + REACH_TOL, np.clip(c, -1.0, 1.0), np.nan)
-    return c, np.sqrt(1.0 - c * c)
+    k = 1.0 / (2.0 * L1 * L2)
+    c = (dist2 - L1 * L1 - L2 * L2) * k
+    ok = np.abs(c) <= 1.0 + REACH_TOL
+    prod = (dist2 - (L1 - L2) ** 2) * ((L1 + L2) ** 2 - dist2)
+    c = np.where(ok, np.clip(c, -1.0, 1.0), np.nan)
+    s = np.sqrt(np.maximum(prod, 0.0)) * k + 0.0 * c
+    return c, s
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:

@@ -98,7 +98,8 @@ class DualElbowChain(DHChain):
         # Rz(q6) (b + L3 z) = (u, 0, v) with u = +-sg nxy (w); (u, v) = Rz(-q5) (X, Y) where
         # (X, Y) = (-L1 c4 - L2, L1 s4) is B in frame 4: q5 = gamma_e - delta_w, gamma = atan2(Y, X),
         # delta = atan2(v, u); then q4 + q5 by the angle-sum formulas.
-        cg, sg_ = unit_or_x(-L1 * c4 - L2, L1 * s4, r, AXIS_TOL_M)
+        X, Y = -L1 * c4 - L2, L1 * s4                                # |(X, Y)| = r, up to rounding
+        cg, sg_ = unit_or_x(X, Y, np.sqrt(X * X + Y * Y), AXIS_TOL_M)
         cd, sd = unit_or_x(sg * nxy, v, r, AXIS_TOL_M)
         sg_e = sgn * sg_                                             # (e, 1, n)
         s4_e = sgn * s4

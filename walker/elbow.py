@@ -93,7 +93,8 @@ class ElbowChain(DHChain):
         # alpha_s = atan2(-hz, +-rxy) (direction of H in the arm plane), beta_e = atan2(+-L2 s3, L1 + L2 c3)
         # (elbow offset); q2 = alpha - beta and q2 + q3 via the angle-sum formulas.
         ca, sa = unit_or_x(rxy, -hz, r, AXIS_TOL_M)
-        cb, sb = unit_or_x(L1 + L2 * c3, L2 * s3, r, AXIS_TOL_M)
+        xb, yb = L1 + L2 * c3, L2 * s3                                # |(xb, yb)| = r, up to rounding
+        cb, sb = unit_or_x(xb, yb, np.sqrt(xb * xb + yb * yb), AXIS_TOL_M)
         sgn = np.array([1.0, -1.0])[:, None, None]                   # leading branch axis: +-1
         ca_s = sgn * ca                                              # (s, 1, n)
         sb_e = np.swapaxes(sgn, 0, 1) * sb                           # (1, e, n)

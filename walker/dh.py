@@ -190,6 +190,7 @@ class DHChain:
     mirror_offsets: ClassVar[np.ndarray] = np.zeros(6)
     singularity_names: ClassVar[tuple[str, str, str]] = ("", "", "")
     table_name: ClassVar[str] = ""
+    branch_bits: ClassVar[str] = ""
 
     def __post_init__(self):
         for name in ("L1", "L2", "L3"):
@@ -499,6 +500,7 @@ class DHChain:
         line = "+" + "+".join("-" * (x + 2) for x in w) + "+"
         fmt = "| " + " | ".join("{:>%d}" % x for x in w) + " |"
         out = [head, line, fmt.format(*cols), line, *(fmt.format(*r) for r in rows), line]
+        out.append("IK branches b = 4 s + 2 e + w: " + self.branch_bits)
         out.append("singularities: " + ", ".join(self.singularity_names))
         return "\n".join(out)
 

@@ -40,6 +40,7 @@ class DualElbowChain(DHChain):
                          "L2 cos q5 + L1 cos(q4+q5) (B on z5)",
                          "sin q2 (hip axes z0, z2 aligned)")
     table_name = "dual-elbow manipulator, paper Table 2"
+    branch_bits = "s: sin q2 >= 0 for s = 0, e: q4 >= 0 for e = 0, w: cos q6 >= 0 for w = 0"
 
     def _dh_rows(self) -> np.ndarray:
         # Transcribed from Table 2 (Section 2.2): theta offset, r, d, alpha.
@@ -164,4 +165,9 @@ def dual_elbow(L1: float, L2: float, L3: float, limits=None) -> DualElbowChain:
 
 
 if __name__ == "__main__":
-    print(dual_elbow(0.43, 0.42, 0.12))
+    print(dual_elbow(0.42, 0.42, 0.12))
+    print()
+    # realistic right leg: the limits Section 3.2 gives (q2 in [-130, -70] deg, q4 in [-140, 0] deg),
+    # the other joints unrestricted here (the body model sets them all)
+    lim = np.radians([[-180, 180], [-130, -70], [-180, 180], [-140, 0], [-180, 180], [-180, 180]])
+    print(dual_elbow(0.43, 0.42, 0.12, limits=lim))

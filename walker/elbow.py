@@ -40,6 +40,7 @@ class ElbowChain(DHChain):
                          "L1 cos q2 + L2 cos(q2+q3) (H on z0)",
                          "sin q5 (wrist axes z3, z5 aligned)")
     table_name = "elbow manipulator, paper Table 1"
+    branch_bits = "s: H side (L1 c2 + L2 c23 >= 0 for s = 0), e: q3 >= 0 for e = 0, w: sin q5 >= 0 for w = 0"
 
     def _dh_rows(self) -> np.ndarray:
         # Transcribed from Table 1 (Section 2.1): theta offset, r, d, alpha.
@@ -161,4 +162,9 @@ def elbow(L1: float, L2: float, L3: float, limits=None) -> ElbowChain:
 
 
 if __name__ == "__main__":
-    print(elbow(0.186, 0.146, 0.10))
+    print(elbow(0.30, 0.30, 0.08))
+    print()
+    # realistic right arm: anthropometric lengths, the limits Section 3.3 gives (q3 in [0, 150] deg,
+    # q5 in [20, 150] deg), the other joints unrestricted here (the body model sets them all)
+    lim = np.radians([[-180, 180], [-180, 180], [0, 150], [-180, 180], [20, 150], [-180, 180]])
+    print(elbow(0.186, 0.146, 0.10, limits=lim))

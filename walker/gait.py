@@ -169,9 +169,15 @@ def pchip_periodic(x, y, t) -> np.ndarray:
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     shape = np.broadcast_shapes(t.shape, x.shape[:-1], y.shape[:-1])
-    x = np.broadcast_to(x, shape + x.shape[-1:])
-    y = np.broadcast_to(y, shape + y.shape[-1:])
-    t = np.broadcast_to(t, shape)
+    K = x.shape[-1]
+    xr = np.broadcast_to(x, shape + (K,)).reshape(-1, K)
+    yr = np.broadcast_to(y, shape + (K,)).reshape(-1, K)
+    rows = np.arange(xr.shape[0])
+    return _pchip_rows(xr, yr, np.broadcast_to(t, shape).reshape(-1), rows).reshape(shape)
+
+
+def _pchip_rows(x, y, t, rows) -> np.ndarray:
+    """PCHIP of ``pchip_periodic`` with U control sets x, y (U, K), sample i using set ``rows[i]``."""
     xe = np.concatenate([x - 1.0, x, x + 1.0], axis=-1)
     ye = np.concatenate([y, y, y], axis=-1)
     h = np.diff(xe, axis=-1)
@@ -187,26 +193,37 @@ def pchip_periodic(x, y, t) -> np.ndarray:
     d[..., 1:-1] = np.where(same, harm, 0.0)
     tt = np.mod(t, 1.0)
     # Interval index in the extended table: the last abscissa <= t.
-    idx = np.sum(xe <= tt[..., None], axis=-1) - 1
-    idx = np.clip(idx, 0, xe.shape[-1] - 2)
-    take = lambda a, i: np.take_along_axis(a, i[..., None], axis=-1)[..., 0]  # noqa: E731
-    xa, hh = take(xe, idx), take(h, idx)
-    ya, yb = take(ye, idx), take(ye, idx + 1)
-    da, db = take(d, idx), take(d, idx + 1)
+    idx = np.clip(np.sum(xe[rows] <= tt[..., None], axis=-1) - 1, 0, xe.shape[-1] - 2)
+    xa, hh = xe[rows, idx], h[rows, idx]
+    ya, yb = ye[rows, idx], ye[rows, idx + 1]
+    da, db = d[rows, idx], d[rows, idx + 1]
     s = (tt - xa) / hh
     s2, s3 = s * s, s * s * s
     return ((2 * s3 - 3 * s2 + 1) * ya + (s3 - 2 * s2 + s) * hh * da + (-2 * s3 + 3 * s2) * yb
             + (s3 - s2) * hh * db)
 
 
+def _by_rv(t, rv, *extra):
+    """Broadcast t, rv (and extra per-sample parameters) and group the samples by distinct parameter values:
+    (shape, flat t, unique parameter rows (U, n), row index per sample)."""
+    arrs = np.broadcast_arrays(np.asarray(t, dtype=np.float64), np.asarray(rv, dtype=np.float64),
+                               *[np.asarray(e, dtype=np.float64) for e in extra])
+    shape = arrs[0].shape
+    par = np.stack([a.reshape(-1) for a in arrs[1:]], axis=-1)
+    key = par[:, 0] if par.shape[1] == 1 else par[:, 0] + 1j * par[:, 1]  # at most two parameters
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    return shape, arrs[0].reshape(-1), par[first], inv.reshape(-1)
+
+
 def thorax_torsion(t, rv) -> np.ndarray:
     """Thorax torsion about the vertical (radians), counter to the pelvis: periodic PCHIP through
     (0.1, -4/3 rv), (0.4, 1.5 rv), (0.6, 4/3 rv), (0.9, -1.5 rv) degrees (gait.md §1.4, sign as the pelvis
     torsion chosen here)."""
-    rv = np.asarray(rv, dtype=np.float64)
-    x = np.array([0.1, 0.4, 0.6, 0.9])
-    y = np.stack([-4 / 3 * rv, 1.5 * rv, 4 / 3 * rv, -1.5 * rv], axis=-1)
-    return np.deg2rad(pchip_periodic(x, y, t))
+    shape, tt, par, rows = _by_rv(t, rv)
+    r = par[:, 0]
+    x = np.broadcast_to([0.1, 0.4, 0.6, 0.9], (len(r), 4))
+    y = np.stack([-4 / 3 * r, 1.5 * r, 4 / 3 * r, -1.5 * r], axis=-1)
+    return np.deg2rad(_pchip_rows(x, y, tt, rows)).reshape(shape)
 
 
 def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
@@ -215,21 +232,20 @@ def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
     Control points of gait.md §1.5 (u = (rv - 1.3)/1.7 for rv >= 1.3), periodic PCHIP. Used as the source of
     the swing foot's path (their planar forward kinematics); the legs' joints themselves come from the IK.
     """
-    t = np.asarray(t, dtype=np.float64)
-    rv = np.asarray(rv, dtype=np.float64)
-    u = np.clip((rv - 1.3) / 1.7, 0.0, None)
+    shape, tt, par, rows = _by_rv(t, rv, stance_fraction)
+    u = np.clip((par[:, 0] - 1.3) / 1.7, 0.0, None)
+    sf = par[:, 1]
     one = np.ones_like(u)
     # In regime b the hip's first and last points coincide (x = -0.1 = 0.9 - 1); regime c separates them.
     # A tiny separation in regime b gives the limit of regime c, so the curve is continuous at rv = 1.3.
     uh = np.maximum(u, 1e-7)
-    hip = pchip_periodic(np.stack([-0.1 + 0.2 * uh, 0.5 * one, 0.9 * one], -1),
-                         np.stack([25 + 5 * uh, -15 * one, 25 + 6 * uh], -1), t)
-    knee = pchip_periodic(np.stack([0.17 - 0.05 * u, 0.4 * one, 0.75 - 0.05 * u, 1 - 0.03 * u], -1),
-                          np.stack([3 + 22 * u, 3 * one, 70 - 5 * u, 3 + 3 * u], -1), t)
-    sf = np.broadcast_to(np.asarray(stance_fraction, dtype=np.float64), u.shape)
-    ankle = pchip_periodic(np.stack([0 * one, 0.08 * one, 0.5 - 0.1 * u, sf, 0.85 * one], -1),
-                           np.stack([-3 + 5 * u, -18 + 4 * u, 8 - 3 * u, -20 - 8 * u, -3 + 5 * u], -1), t)
-    return np.deg2rad(np.stack([hip, knee, ankle], axis=-1))
+    hip = _pchip_rows(np.stack([-0.1 + 0.2 * uh, 0.5 * one, 0.9 * one], -1),
+                      np.stack([25 + 5 * uh, -15 * one, 25 + 6 * uh], -1), tt, rows)
+    knee = _pchip_rows(np.stack([0.17 - 0.05 * u, 0.4 * one, 0.75 - 0.05 * u, 1 - 0.03 * u], -1),
+                       np.stack([3 + 22 * u, 3 * one, 70 - 5 * u, 3 + 3 * u], -1), tt, rows)
+    ankle = _pchip_rows(np.stack([0 * one, 0.08 * one, 0.5 - 0.1 * u, sf, 0.85 * one], -1),
+                        np.stack([-3 + 5 * u, -18 + 4 * u, 8 - 3 * u, -20 - 8 * u, -3 + 5 * u], -1), tt, rows)
+    return np.deg2rad(np.stack([hip, knee, ankle], axis=-1)).reshape(shape + (3,))
 
 
 def stance_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
@@ -419,7 +435,9 @@ class _Plan:
     def cycle_params(self, side, k):
         """Per-cycle parameters of a foot's cycle k (...): rv, toe-off time, heel-off time, heel-strike pitch."""
         off = 0.0 if side == "right" else 0.5
-        rv = self.rv_at_phi(np.asarray(k, dtype=np.float64) + off + 0.5)
+        k = np.asarray(k, dtype=np.float64)
+        ku, inv = np.unique(k, return_inverse=True)  # a few cycles, many samples
+        rv = self.rv_at_phi(ku + off + 0.5)[inv].reshape(k.shape)
         t_to = cycle_laws(rv)["stance_fraction"]
         ang = sagittal_angles(0.0, rv, t_to)
         # toe-up foot angle of Boulic's leg at heel strike, capped (clinical foot-floor angles 15-25 deg)

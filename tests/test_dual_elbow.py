@@ -92,3 +92,17 @@ def test_knee_straight_has_coincident_knee_branches():
     Q = REALISTIC.ik(REALISTIC.fk(q))
     np.testing.assert_allclose(Q[:, 3], 0.0, atol=1e-7)
     np.testing.assert_allclose(Q[0], Q[2], atol=1e-7)
+
+
+def test_hip_seen_from_the_foot_depends_on_q4_to_q6_only():
+    """Section 2.2: the hip joints z0, z1, z2 do not move B as seen from the end-effector (b = -R^T p)."""
+    rng = np.random.default_rng(32)
+    q = rng.uniform(-np.pi, np.pi, (100, 6))
+    q2 = q.copy()
+    q2[:, :3] = rng.uniform(-np.pi, np.pi, (100, 3))
+    for chain in (IDEAL, REALISTIC):
+        T1, T2 = chain.fk(q), chain.fk(q2)
+        b1 = -np.einsum("nji,nj->ni", T1[:, :3, :3], T1[:, :3, 3])
+        b2 = -np.einsum("nji,nj->ni", T2[:, :3, :3], T2[:, :3, 3])
+        np.testing.assert_allclose(b1, b2, atol=1e-15)
+        assert np.abs(T1[:, :3, 3] - T2[:, :3, 3]).max() > 0.1      # while the foot itself moves

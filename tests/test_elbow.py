@@ -93,3 +93,17 @@ def test_wrist_centre_on_base_axis_convention_q1_zero():
     np.testing.assert_allclose(Q[:4, 0], 0.0, atol=1e-9)
     np.testing.assert_allclose(np.abs(Q[4:, 0]), np.pi, atol=1e-9)
     assert_pose_equal(REALISTIC.fk(Q), REALISTIC.fk(q), atol_m=1e-9, atol_rad=1e-9)
+
+
+def test_wrist_centre_depends_on_q1_to_q3_only():
+    """Section 2.1: the wrist joints z3, z4, z5 do not move H, so positioning decouples from orienting."""
+    rng = np.random.default_rng(22)
+    q = rng.uniform(-np.pi, np.pi, (100, 6))
+    q2 = q.copy()
+    q2[:, 3:] = rng.uniform(-np.pi, np.pi, (100, 3))
+    for chain in (IDEAL, REALISTIC):
+        H1 = chain.fk_all(q)[:, 3, :3, 3]
+        H2 = chain.fk_all(q2)[:, 3, :3, 3]
+        np.testing.assert_allclose(H1, H2, atol=1e-15)
+        T = chain.fk(q2)
+        np.testing.assert_allclose(T[:, :3, 3] - chain.L3 * T[:, :3, 2], H1, atol=1e-15)

@@ -259,6 +259,7 @@ def test_mirrored_chain_maps_limits(factory):
     np.testing.assert_array_equal(left.dh, right.dh)
     assert np.all(left.limits[:, 0] <= left.limits[:, 1])
     np.testing.assert_allclose(left.limits[:, 1] - left.limits[:, 0], lim[:, 1] - lim[:, 0], atol=1e-12)
+    np.testing.assert_allclose(left.mirrored().limits, lim, atol=1e-12)      # the mirror is an involution
     q = np.random.default_rng(11).uniform(-np.pi, np.pi, (2000, 6))
     np.testing.assert_array_equal(left.within_limits(right.mirror_joints(q)), right.within_limits(q))
     assert right.within_limits(q).sum() > 0

@@ -1,18 +1,38 @@
 """Task-level walking (Section 4): Boulic's global walking laws, foot and pelvis trajectories, limb IK.
 
-The gait is planned in Cartesian space (Sections 1, 4.2). Boulic, Magnenat-Thalmann & Thalmann (1990) give
-the cycle length and duration from the normalised speed, the stance and double-support durations, and the
-pelvis translations and rotations as functions of the normalised cycle time t in [0, 1) (t = 0 at the right
-heel strike). The formulas are restated from the transcriptions listed in ``../shared/notes/gait.md`` §1,
-with its known transcription bugs fixed (continuous amplitudes at rv = 0.5, the regime-c laws with rv - 1.3,
-the list amplitude 1.66 rv, Dc = RLc / rv). The feet get footprints on the floor and per-phase poses (the four
-phases of Section 4.1); the leg joints come from the dual-elbow chains' closed-form IK (``ik_nearest``), the
-arm joints from the elbow chains' IK on the hand arcs of Figure 10 (``walker.arms``).
+The gait is planned in Cartesian space (Sections 1, 4.2) and the limbs follow by closed-form IK:
+
+1. Boulic, Magnenat-Thalmann & Thalmann (1990) give the cycle length and duration from the normalised speed
+   rv = v / Ht (Ht = ``model.hip_height``, floor to hip joint centre, the 0.530 H of C3 in gait.md), the
+   stance and double-support durations, and the pelvis motion as functions of the normalised cycle time
+   t in [0, 1) (t = 0 at the right heel strike). The laws are restated from the transcriptions of
+   ``../shared/notes/gait.md`` §1 with its known bugs fixed (continuous amplitudes at rv = 0.5, regime c with
+   rv - 1.3, list amplitude 1.66 rv, Dc = RLc / rv).
+2. Progression: frames are uniform in gait phase (one step = ``samples_per_step`` frames); along the path
+   the phase advances by one cycle per stride of the local speed, and time by ds / v.
+3. {B}: the path's centre line and heading plus Boulic's lateral and fore/aft oscillations; the pelvic list
+   is a roll of {B}; the body joints are waist yaw = pelvic torsion, waist pitch = tilt (forward lean) and
+   back yaw = thorax torsion - pelvic torsion (the thorax counter-rotates); the head cancels the trunk's
+   rotations and looks along the path.
+4. Feet: footprints hip_width apart, the flat foot's ankle under the hip's mean track at t = 0.25. Stance
+   phases (Section 4.1): heel strike -> foot flat rolls the foot ellipsoid without slip from toe-up to flat;
+   foot flat is fixed on the floor; heel off -> toe off rolls it onto its tip (to 70 deg), pivoting towards
+   the path's heading on curves. Swing: the planar forward kinematics of Boulic's hip and knee curves from
+   the hip, corrected at the ends so angles and rates join the stance poses, Boulic's ankle curve for the
+   foot pitch, and a smooth lift where the foot would come closer to the floor than its clearance.
+5. Height of {B}: *not* Boulic's vertical law (its 0.03 rv m excursion leaves this model's stance knees bent
+   30-40 deg), but the largest smooth height at which every stance leg reaches its foot with the knee flexed
+   as ``stance_knee`` (8 deg at heel strike and mid-stance, a loading bump, more at push-off), i.e. as high
+   as the legs allow, like Boulic's nearly straight stance knee (``meta["pelvis_height_min_m"]``, ``_max_m``).
+6. Legs: ``chain.ik_nearest`` of the dual-elbow chains on the foot poses; arms: of the elbow chains on the
+   hand arcs of Figure 10 (``walker.arms``). In uniform straight walking only the right limbs are solved,
+   over one cycle; the left ones are their half-cycle shift through ``mirror_joints`` (Sections 3.2, 3.3)
+   and the periodic figure is repeated along the path.
 
 Sign conventions chosen here (the transcriptions' axes are not documented): the pelvis shifts over the
 stance leg, its forward speed is lowest at mid-stance (inverted pendulum), the hip of the swing leg turns
 forward (waist yaw > 0 at the right heel strike, so the right hip is forward), the thorax counter-rotates,
-the trunk leans forward by 0-2 A1, and the pelvis drops on the swing side (a roll of {B} about Bx).
+the trunk leans forward by 0-2 A1, and the pelvis drops on the swing side.
 
 Units: metres, seconds, radians (degrees only inside the tabulated laws).
 """
@@ -30,7 +50,8 @@ from .path import Path
 
 __all__ = [
     "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "speed_range", "cycle_laws", "pelvis_translation",
-    "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "walk",
+    "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "lowest_point_z",
+    "walk",
 ]
 
 #: The four leg phases of Section 4.1, in label order 0..3.
@@ -41,7 +62,9 @@ PHASES = ("heel_strike", "foot_flat", "push_off", "swing")
 #: no longer span a step with a bent knee (and the arm arc would exceed the paper's 30 deg).
 RV_RANGE = (0.5, 2.3)
 
-#: Least knee flexion anywhere in the walk (Boulic's knee never goes below 3 deg, gait.md §1.5).
+#: Knee flexion of a stance leg that decides the height of {B} at heel strike and mid-stance (Boulic's knee
+#: never goes below 3 deg, gait.md §1.5; with 8 deg the knee's turn from extension to flexion at heel strike
+#: stays within the bounds tested).
 KNEE_MIN_FLEXION_RAD = np.deg2rad(8.0)
 
 #: Normalised time of foot flat (end of phase 0): Boulic's ankle control point at 8 % (gait.md §2.2).
@@ -63,15 +86,13 @@ HEEL_OFF_LEAD = 0.17
 #: Half-width (cycles) of the smoothing that turns the legs' reach ceiling into the height of {B}.
 ENVELOPE_HALF_WIDTH = 0.02
 
-#: Foot pitch at toe-off (heel up, radians); clinical foot-floor angles at toe-off are 45-60 deg.
+#: Foot pitch at toe-off (heel up, radians). Steeper than clinical foot-floor angles (45-60 deg): the ellipsoid
+#: foot rolls onto its rounded tip, and a lower pitch leaves the trailing knee too straight at toe off.
 TOE_OFF_PITCH_RAD = np.deg2rad(70.0)
 
 #: Least height of the swing foot's lowest point at mid-swing per metre of stature (a sine bump along
 #: the swing): ~1.5 cm minimum toe clearance at 1.75 m.
 SWING_CLEARANCE_PER_M = 0.015 / 1.75
-
-#: Width (metres) of the soft saturation of the swing leg's hip-ankle distance below its reach.
-SWING_REACH_SOFT_M = 0.03
 
 #: Order n of the end-blending functions (1 - u)^n (1 + n u): how fast an end correction fades along the
 #: swing (n = 6: to 33 % at u = 0.3).
@@ -475,22 +496,6 @@ class _Plan:
         pivot = np.where(t > t_ho, np.minimum(u2, 1.0) * (2.0 - np.minimum(u2, 1.0)), 0.0)
         return self._rolled(contact, psi, pitch, psi + pivot * wrap_angle(heading - psi))
 
-    def _boulic_ankle(self, side, k, t):
-        """Boulic's leg by planar FK from ``body``'s hip: ankle point (..., 3), toe-down foot pitch, the hip
-        (..., 3), the body heading and Boulic's ankle flexion (radians)."""
-        rv, t_to, _, _ = self.cycle_params(side, k)
-        off = 0.0 if side == "right" else 0.5
-        phi = np.asarray(k, dtype=np.float64) + off + np.asarray(t, dtype=np.float64)
-        T_B2W, q_body, psi = self.body(phi)
-        hip = (T_B2W @ self.model.leg_base(side, q_body))[..., :3, 3]
-        ang = sagittal_angles(t, rv, t_to)
-        L1, L2 = self.model.thigh, self.model.shank
-        a_th, a_sh = ang[..., 0], ang[..., 0] - ang[..., 1]
-        fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
-        up = -L1 * np.cos(a_th) - L2 * np.cos(a_sh)
-        p = hip + np.stack([fwd * np.cos(psi), fwd * np.sin(psi), up], -1)
-        return p, -(a_sh + ang[..., 2]), hip, psi, ang[..., 2]
-
     def _ankle_of(self, T):
         return T[..., :3, 3] + np.einsum("...ij,...j->...i", T[..., :3, :3], self.ankle_F)
 
@@ -595,11 +600,6 @@ class _Plan:
         ankle = ankle.copy()
         ankle[..., 2] = a + fade * (smax - a)
         return _pose(R, ankle - np.einsum("...ij,...j->...i", R, self.ankle_F))
-
-    def foot_lowest(self, T_F2W):
-        R = T_F2W[..., :3, :3]
-        c = T_F2W[..., :3, 3] + np.einsum("...ij,...j->...i", R, self.c_F)
-        return lowest_point_z(c, R, self.a_F)
 
     def stance_frames(self, side, phi):
         """Stance foot poses T_F2W (..., 4, 4) at global phases and a mask (...) of the stance frames (the
@@ -708,8 +708,9 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
     -------
     Motion
         ``meta`` holds speed_m_s, height_m, leg_height_m (Ht), rv, cycle_s, stride_m, step_m,
-        cadence_steps_per_min, stance_fraction, double_support_fraction, pelvis_height_m, symmetric,
-        uniform_time, steps, samples_per_step (cycle values at the start of the walk).
+        cadence_steps_per_min, stance_fraction, double_support_fraction (Boulic's values at the start of
+        the walk), pelvis_height_min_m / pelvis_height_max_m (height of {B} over the walk), symmetric (the
+        symmetry shortcut was used), uniform_time, steps, samples_per_step; all plain Python scalars.
 
     Raises
     ------
@@ -840,7 +841,8 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         "cadence_steps_per_min": 120.0 / float(laws["cycle_s"]),
         "stance_fraction": float(laws["stance_fraction"]),
         "double_support_fraction": float(laws["double_support_fraction"]),
-        "pelvis_height_range_m": (float(height.min()), float(height.max())), "symmetric": bool(symmetric),
+        "pelvis_height_min_m": float(height.min()), "pelvis_height_max_m": float(height.max()),
+        "symmetric": bool(symmetric),
         "uniform_time": bool(path.is_uniform),
         "steps": steps, "samples_per_step": sps,
     }

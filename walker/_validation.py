@@ -69,11 +69,16 @@ def check_transform(T, name: str = "T", *, tol: float = 1e-6) -> np.ndarray:
     """``T`` as float64 (..., 4, 4) homogeneous rigid transforms (R orthonormal, det +1, last row 0 0 0 1)."""
     arr = check_shape(T, (4, 4), name)
     R = arr[..., :3, :3]
-    err_orth = np.abs(np.einsum("...ji,...jk->...ik", R, R) - np.eye(3)).max(initial=0.0)
+    err_orth = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(initial=0.0)
     if err_orth > tol:
         raise ValueError(f"{name} must be a rigid transform: rotation part is not orthonormal "
                          f"(max |R^T R - I| = {err_orth:.3g} > {tol:g})")
-    if arr.size and np.any(np.linalg.det(R) <= 0):
+    # det R = x . (y x z) for the columns; orthonormal columns make it +-1.
+    x, y, z = R[..., :, 0], R[..., :, 1], R[..., :, 2]
+    det = (x[..., 0] * (y[..., 1] * z[..., 2] - y[..., 2] * z[..., 1])
+           - x[..., 1] * (y[..., 0] * z[..., 2] - y[..., 2] * z[..., 0])
+           + x[..., 2] * (y[..., 0] * z[..., 1] - y[..., 1] * z[..., 0]))
+    if np.any(det <= 0):
         raise ValueError(f"{name} must be a rigid transform: rotation part has det <= 0 (a reflection)")
     if np.abs(arr[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(initial=0.0) > tol:
         raise ValueError(f"{name} must be a rigid transform: last row must be [0, 0, 0, 1]")

@@ -7,8 +7,11 @@ planner's own bookkeeping. Gait norms cited from ../shared/notes/gait.md §2.
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import walker
+from walker import gait
 from walker.dh import wrap_angle
 
 SPS = 40
@@ -241,3 +244,22 @@ def test_body_heading_turns_smoothly_and_follows_the_path(name):
     xy, _ = path.pose_at(s)
     d = np.linalg.norm(m.body[:, None, :2, 3] - xy[None], axis=2).min(axis=1)
     assert d.max() < 0.05
+
+
+@settings(max_examples=25)
+@given(height=st.floats(1.5, 1.95), rv=st.floats(gait.RV_RANGE[0], gait.RV_RANGE[1]),
+       turn=st.floats(-60.0, 60.0))
+def test_any_speed_in_range_is_feasible_and_keeps_the_constraints(height, rv, turn):
+    """Every speed the model accepts gives a walk (straight or turning) within the joint limits, with no
+    ellipsoid under the floor and a foot on the floor in every frame."""
+    model = walker.HumanModel(height)
+    speed = rv * model.hip_height
+    a = np.deg2rad(turn)
+    path = walker.Path([[0, 0], [2, 0], [2 + 3 * np.cos(a), 3 * np.sin(a)]], speed)
+    m = walker.walk(model, speed, 4, 10, path=path)
+    for side in ("right", "left"):
+        assert np.all(getattr(model, f"{side}_leg").within_limits(m.joints[f"{side}_leg"]))
+        assert np.all(getattr(model, f"{side}_arm").within_limits(m.joints[f"{side}_arm"]))
+    low = lowest_z(m)
+    assert low.min() >= -1e-3
+    assert np.all(np.minimum(low[:, FOOT["right"]], low[:, FOOT["left"]]) <= 1e-3)

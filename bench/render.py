@@ -5,7 +5,8 @@ Mitsuba against the NumPy reference tracer, and the cost of depth / segment-id c
 
 Prints medians in milliseconds. Goals: overhead of render_sequence over a bare ``mi.render`` of the same
 scenes <= 20 %; 100 frames at 640x480 to EXR within 10 s (scalar_rgb); a reference frame within 0.5 s.
-Timings depend on what else runs on the machine: run it on an idle one.
+Timings depend on what else runs on the machine: run it on an idle one (sequence rows show every run and
+use the fastest).
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ def main(argv=None) -> int:
     ap.add_argument("--size", default="640x480")
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--skip-aov", action="store_true", help="skip the slow Mitsuba aov measurement")
+    ap.add_argument("--seq-repeat", type=int, default=2, help="runs per sequence setup (the fastest is shown)")
     args = ap.parse_args(argv)
     width, height = (int(v) for v in args.size.split("x"))
     n = args.frames
@@ -118,19 +120,22 @@ def main(argv=None) -> int:
         print(f"\n{n}-frame sequence end to end (render_sequence; bare baseline = {n} x {bare:.1f} ms "
               f"= {n * bare / 1e3:.2f} s):")
         for workers, comp, preview in ((1, "zip", True), (2, "zip", True), (None, "zip", True),
-                                       (2, "zstd", True), (2, "zip", False)):
-            out = tmp / "seq"
-            shutil.rmtree(out, ignore_errors=True)
-            tm: dict = {}
-            t = time.perf_counter()
-            render_sequence(motion, out, "45", width, height, frames, workers=workers, compression=comp,
-                            preview=preview, progress=False, timings=tm)
-            total = time.perf_counter() - t
+                                       (1, "zstd", True), (2, "zstd", True), (2, "zip", False)):
+            runs = []
+            for _ in range(args.seq_repeat):
+                out = tmp / "seq"
+                shutil.rmtree(out, ignore_errors=True)
+                tm: dict = {}
+                t = time.perf_counter()
+                render_sequence(motion, out, "45", width, height, frames, workers=workers, compression=comp,
+                                preview=preview, progress=False, timings=tm)
+                runs.append((time.perf_counter() - t, tm))
+            total, tm = min(runs, key=lambda r: r[0])
             over = total / (n * bare / 1e3) - 1.0
             label = f"workers={workers} ({tm['workers']}), {comp}, previews={'on' if preview else 'off'}"
-            print(f"  {label:<44s} {total:7.2f} s  overhead {100 * over:+5.0f} %  "
-                  f"[describe {tm['describe']:.2f} s, frames {tm['frames_wall']:.2f} s, previews "
-                  f"{tm['previews']:.2f} s; per frame: render {1e3 * tm['sum_render'] / n:.0f} ms, "
+            print(f"  {label:<40s} {total:6.2f} s (runs {', '.join(f'{r[0]:.2f}' for r in runs)})  "
+                  f"overhead {100 * over:+4.0f} %  [frames {tm['frames_wall']:.2f} s, previews "
+                  f"{tm['previews']:.2f} s; per frame and worker: render {1e3 * tm['sum_render'] / n:.0f} ms, "
                   f"EXR {1e3 * tm['sum_exr'] / n:.0f} ms]")
         print("\nworkers=1 vs 2 by sequence length (zip, previews on) -> render.default_workers threshold:")
         for w_, h_ in ((320, 240), (width, height)):

@@ -63,6 +63,13 @@ def default_workers(n_frames: int, width: int, height: int) -> int:
 def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
     """Exact depth and segment-id channels of ``scene`` from the analytic NumPy tracer.
 
+    Why not Mitsuba: at 640x480 on the 2-core machine (bench/render.py) the ``aov`` integrator
+    (direct + depth + shape_index) took 395-465 ms per frame against 55 ms for the direct render alone
+    (notes §6: it runs the inner integrator twice and allocates per sample), and the ``depth`` integrator
+    gives no ids (22-48 ms, depth from the near plane). ``reference.hits`` gives both exactly (float64,
+    ray-ellipsoid in closed form; silhouettes match Mitsuba's, tests/test_render_regression.py) in
+    35-65 ms, plus ~10 ms here for the conversion.
+
     Returns a dict with ``depth`` (H, W) float32 metres along the camera's optical axis from the eye
     (inf where no surface is hit) and/or ``segment_id`` (H, W) uint32: 0 = background, k + 1 =
     ``scene.names[k]``, N + 1 = floor.

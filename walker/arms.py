@@ -14,6 +14,8 @@ for the right arm). Lengths in metres, angles in radians.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 __all__ = ["ArmArcs", "arm_arcs", "hand_targets", "shoulder_swing"]
@@ -23,27 +25,32 @@ __all__ = ["ArmArcs", "arm_arcs", "hand_targets", "shoulder_swing"]
 ELBOW_MIN_RAD = np.deg2rad(12.0)
 
 
+@dataclass(frozen=True)
 class ArmArcs:
     """Radii of the two arcs of Figure 10 for an elbow chain with lengths L1, L2, L3 (metres).
 
     Attributes
     ----------
     R1 : radius about the shoulder, chosen so that with the hand in line with the forearm the elbow is
-        flexed by ``ELBOW_MIN_RAD`` at the lowest point.
+        flexed by ``ELBOW_MIN_RAD`` at the lowest point (then L1 + L2 < R1 < L1 + L2 + L3).
     R2 : radius about the middle of the upper arm, R1 - L1/2.
     """
 
-    __slots__ = ("L1", "L2", "L3", "R1", "R2")
+    L1: float
+    L2: float
+    L3: float
+    R1: float = field(init=False)
+    R2: float = field(init=False)
 
-    def __init__(self, L1: float, L2: float, L3: float):
-        self.L1, self.L2, self.L3 = float(L1), float(L2), float(L3)
-        self.R1 = self.L3 + float(np.sqrt(L1 ** 2 + L2 ** 2 + 2 * L1 * L2 * np.cos(ELBOW_MIN_RAD)))
-        self.R2 = self.R1 - self.L1 / 2
+    def __post_init__(self):
+        r1 = self.L3 + float(np.sqrt(self.L1 ** 2 + self.L2 ** 2 + 2 * self.L1 * self.L2 * np.cos(ELBOW_MIN_RAD)))
+        object.__setattr__(self, "R1", r1)
+        object.__setattr__(self, "R2", r1 - self.L1 / 2)
 
 
 def arm_arcs(chain) -> ArmArcs:
     """The arc radii for an elbow chain (uses its L1, L2, L3)."""
-    return ArmArcs(chain.L1, chain.L2, chain.L3)
+    return ArmArcs(float(chain.L1), float(chain.L2), float(chain.L3))
 
 
 def shoulder_swing(t, rv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

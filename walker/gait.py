@@ -319,12 +319,12 @@ def _inv(T):
     return _pose(R, -np.einsum("...ij,...j->...i", R, T[..., :3, 3]))
 
 
-def _hermite(u, p0, p1, m0, m1):
-    """C1 blend on u in [0, 1] with end values p0, p1 and end derivatives m0, m1 (d/du).
+def _end_blend(u, p0, p1, m0, m1):
+    """C1 correction on u in [0, 1] with end values p0, p1 and end derivatives m0, m1 (d/du).
 
-    p0 (1 - S) + p1 S + m0 g(u) - m1 g(1 - u), with S the smoothstep and g(u) = u (1 - u)^4: the rate terms
-    act only near their own end (g peaks at 0.08 at u = 0.2), unlike the cubic Hermite basis, so a large
-    rate mismatch does not bend the middle of the curve. Trailing dimensions of p, m broadcast.
+    p0 f(u) + p1 f(1 - u) + m0 g(u) - m1 g(1 - u) with f(u) = (1 - u)^n (1 + n u), g(u) = u (1 - u)^n,
+    n = ``BLEND_ORDER``: like a cubic Hermite blend, but each end's terms fade quickly along the swing, so a
+    large mismatch at one end does not bend the middle of the curve. Trailing dimensions of p, m broadcast.
     """
     u = u[..., None] if np.ndim(p0) > np.ndim(u) else u
     n = BLEND_ORDER
@@ -527,8 +527,8 @@ class _Plan:
         """Foot pose T_F2W during the swing from stance k to stance k + 1, t in [toe-off, 1].
 
         In the body heading frame, the ankle follows the planar FK of Boulic's hip and knee flexion curves
-        (gait.md §1.5) from the hip, each corrected by a cubic Hermite term so the angles and their rates
-        match the stance poses at toe-off (u = 0) and heel strike (u = 1); the lateral offset is a Hermite
+        (gait.md §1.5) from the hip, each corrected by an end blend (``_end_blend``) so the angles and rates
+        match the stance poses at toe-off (u = 0) and heel strike (u = 1); the lateral offset is such a
         blend of the ends. The foot pitch gives Boulic's ankle flexion relative to that shank, with the same
         kind of end correction; the heading blends between the footprints; the ankle is raised where the
         foot would come closer to the floor than its clearance.
@@ -557,14 +557,14 @@ class _Plan:
         bo = sag[..., :2]
         db0 = (bo[..., 2, :] - bo[..., 1, :]) * d_du
         db1 = (bo[..., 4, :] - bo[..., 3, :]) * d_du
-        corr = _hermite(u, g0 - bo[..., 1, :], g1 - bo[..., 4, :], dg0 - db0, dg1 - db1)
+        corr = _end_blend(u, g0 - bo[..., 1, :], g1 - bo[..., 4, :], dg0 - db0, dg1 - db1)
         a_th = bo[..., 0, 0] + corr[..., 0]
         knee = bo[..., 0, 1] + corr[..., 1]
         a_sh = a_th - knee
         L1, L2 = self.model.thigh, self.model.shank
         fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
         up = -L1 * np.cos(a_th) - L2 * np.cos(a_sh)
-        lat = _hermite(u, v0[..., 1], v1[..., 1], dv0[..., 1], dv1[..., 1])
+        lat = _end_blend(u, v0[..., 1], v1[..., 1], dv0[..., 1], dv1[..., 1])
         # keep the hip-ankle distance of the planar leg when adding the lateral offset
         d_p = np.hypot(fwd, up)
         shrink = np.sqrt(np.maximum(d_p * d_p - lat * lat, 0.0)) / d_p
@@ -578,7 +578,7 @@ class _Plan:
         dr1 = -((dg1[..., 0] - dg1[..., 1]) + (ank[..., 4] - ank[..., 3]) * d_du[..., 0])
         dP0 = (pitch_e[..., 0] - pitch_e[..., 1]) * d_du[..., 0]
         dP1 = (pitch_e[..., 3] - pitch_e[..., 2]) * d_du[..., 0]
-        pitch = raw + _hermite(u, pitch_e[..., 0] - raw0, pitch_e[..., 2] - raw1, dP0 - dr0, dP1 - dr1)
+        pitch = raw + _end_blend(u, pitch_e[..., 0] - raw0, pitch_e[..., 2] - raw1, dP0 - dr0, dP1 - dr1)
         # back to the world
         off = 0.0 if side == "right" else 0.5
         T_B2W, q_body, psi = self.body(k + off + t_to + u * dur)

@@ -335,6 +335,11 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     for f, (v, opts, label) in zip(idx, per_frame):
         fs = describe(motion, f, v, width, height, floor, **{**options, **opts})
         scenes.append(fs if label is None else dataclasses.replace(fs, view=label))
+    sizes = sorted({(fs.camera.width, fs.camera.height) for fs in scenes})
+    if len(sizes) > 1:
+        raise ValueError(f"all frames must have one image size, got {', '.join(f'{w}x{h}' for w, h in sizes)}: "
+                         f"an explicit Camera view must match width x height = {width}x{height}")
+    width, height = sizes[0]  # an explicit Camera's own size wins
     strobe = None
     if preview:
         strobe = strobe_scene(motion, _strobe_frames(idx, strobe_poses), _strobe_view(view), width, height,

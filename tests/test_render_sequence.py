@@ -235,3 +235,17 @@ def test_pool_failure_records_every_file_it_wrote(motion, tmp_path):
     assert results[2] is None
     on_disk = {p.name for p in tmp_path.glob("*.exr")}
     assert on_disk == {Path(r.path).name for r in results if r is not None}
+
+
+def test_explicit_camera_views_and_one_image_size(motion, tmp_path):
+    from mitsuba_scenes.scene import Camera
+
+    cam = Camera([4.0, -3.0, 1.5], [0.5, 0.0, 0.9], [0, 0, 1], 45.0, 40, 30)
+    files = render_sequence(motion, tmp_path / "a", cam, frames=[0, 1], workers=1, progress=False)
+    assert read_exr(files[0]).rgb.shape == (30, 40, 3) and read_exr(files[0]).attributes["view"] == "custom"
+    with Image.open(tmp_path / "a" / "sequence.gif") as im:
+        assert im.size == (40, 30)
+    mixed = Sweep((ViewShot(cam, frames=1), ViewShot("45", frames=1)))
+    with pytest.raises(ValueError, match="all frames must have one image size, got 40x30, 64x48"):
+        render_sequence(motion, tmp_path / "b", mixed, W, H, progress=False)
+    assert not (tmp_path / "b").exists()

@@ -19,7 +19,8 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Sequence
+from types import MappingProxyType
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -34,7 +35,8 @@ __all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES",
            "aux_channels"]
 
 #: File names of the previews written next to the frames.
-PREVIEW_NAMES: dict[str, str] = {"preview": "preview.png", "gif": "sequence.gif", "strobe": "strobe.png"}
+PREVIEW_NAMES: Mapping[str, str] = MappingProxyType({"preview": "preview.png", "gif": "sequence.gif",
+                                                    "strobe": "strobe.png"})
 
 #: Largest width of the GIF frames: wider frames are box-averaged by an integer factor (aspect kept), so
 #: the animation stays small and quick to encode.

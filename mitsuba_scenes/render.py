@@ -31,8 +31,8 @@ from .preview import to_srgb8, write_gif, write_png
 from .scene import FrameScene, describe
 from .sweeps import Sweep, load_sweep
 
-__all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES", "default_workers",
-           "aux_channels"]
+__all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES", "GIF_MAX_WIDTH", "GIF_MAX_FRAMES",
+           "default_workers", "aux_channels"]
 
 #: File names of the previews written next to the frames.
 PREVIEW_NAMES: Mapping[str, str] = MappingProxyType({"preview": "preview.png", "gif": "sequence.gif",
@@ -41,6 +41,10 @@ PREVIEW_NAMES: Mapping[str, str] = MappingProxyType({"preview": "preview.png", "
 #: Largest width of the GIF frames: wider frames are box-averaged by an integer factor (aspect kept), so
 #: the animation stays small and quick to encode.
 GIF_MAX_WIDTH = 320
+
+#: Most frames in the GIF: longer sequences keep every k-th frame (and play at 1/k of the frame rate, so the
+#: animation still runs in real time), which bounds the preview's memory and size.
+GIF_MAX_FRAMES = 250
 
 #: A pool pays off above about this many 640x480-frame equivalents of work: starting 2 spawn workers that
 #: import Mitsuba costs ~0.6 s, and 2 x 1-thread workers save ~30 ms per 640x480 frame over one process with
@@ -295,7 +299,8 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     progress : show a tqdm progress bar (on stderr).
     floor : include the floor plane.
     strobe_poses : poses in the stroboscopic still, >= 1.
-    gif_fps : GIF frame rate; None = the motion's frame rate, capped to [1, 50].
+    gif_fps : GIF frame rate; None = the motion's frame rate (over the GIF's frame step), capped to [1, 50].
+        The GIF holds at most ``GIF_MAX_FRAMES`` frames (every k-th frame of a longer sequence).
     compression : EXR compression, a key of ``exr.COMPRESSIONS`` ("zip" default; "zstd" is ~3x faster to
         write and smaller, but needs OpenEXR >= 3.4 to read).
     timings : if a dict is given, it is filled with seconds spent per stage (for ``bench/render.py``).
@@ -322,11 +327,8 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     height = check_int(height, 1, "height", 16384)
     strobe_poses = check_int(strobe_poses, 1, "strobe_poses")
     check_compression(compression)
-    if gif_fps is None:
-        dt = float(np.median(np.diff(motion.times))) if motion.n_frames > 1 else 0.0
-        fps = min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
-    else:
-        fps = check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True)
+    if gif_fps is not None:
+        gif_fps = check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True)
     out = _check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
     if workers is None:
@@ -371,9 +373,14 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     if thumb_factor is not None and height < thumb_factor:
         thumb_factor = height
     mid = len(idx) // 2
+    gif_step = -(-len(idx) // GIF_MAX_FRAMES)
+    if gif_fps is None:
+        dt = float(np.median(np.diff(motion.times))) * gif_step if motion.n_frames > 1 else 0.0
+        gif_fps = min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
     jobs = [_Job(fs, str(p), {**base_attrs, "frame": fs.frame, "time_s": float(fs.time_s), "view": fs.view,
                               **camera_attributes(fs.camera)},
-                 depth, segment_ids, overwrite, thumb_factor, compression, preview and k == mid)
+                 depth, segment_ids, overwrite, thumb_factor if k % gif_step == 0 else None, compression,
+                 preview and k == mid)
             for k, (fs, p) in enumerate(zip(scenes, paths))]
 
     results: list[_Result | None] = [None] * len(jobs)
@@ -407,8 +414,9 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
         t_render = time.perf_counter()
         if preview:
             previews_written.append(write_png(preview_paths["preview"], results[mid].full, overwrite=overwrite))
-            previews_written.append(write_gif(preview_paths["gif"], [r.thumb for r in results], fps=fps,
-                                              max_width=None, overwrite=overwrite))
+            thumbs = [r.thumb for r in results[::gif_step]]
+            previews_written.append(write_gif(preview_paths["gif"], thumbs, fps=gif_fps, max_width=None,
+                                              overwrite=overwrite))
             previews_written.append(write_png(preview_paths["strobe"], strobe_rgb, overwrite=overwrite))
     except BaseException:
         # remove the files this call created; a file it replaced (overwrite=True) is complete and stays

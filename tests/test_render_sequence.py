@@ -249,3 +249,12 @@ def test_explicit_camera_views_and_one_image_size(motion, tmp_path):
     with pytest.raises(ValueError, match="all frames must have one image size, got 40x30, 64x48"):
         render_sequence(motion, tmp_path / "b", mixed, W, H, progress=False)
     assert not (tmp_path / "b").exists()
+
+
+def test_long_sequences_get_a_subsampled_real_time_gif(motion, tmp_path, monkeypatch):
+    monkeypatch.setattr(render_mod, "GIF_MAX_FRAMES", 2)
+    render_sequence(motion, tmp_path, "45", 16, 12, frames=range(5), workers=1, progress=False)
+    dt = float(np.median(np.diff(motion.times)))
+    with Image.open(tmp_path / "sequence.gif") as im:
+        assert im.n_frames == 2  # frames 0 and 3 (every 3rd frame)
+        assert im.info["duration"] == int(round(1000 * 3 * dt / 10)) * 10

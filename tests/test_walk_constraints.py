@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 
 import walker
 from walker import gait
-from walker.dh import wrap_angle
 
 SPS = 40
 _ARC = np.linspace(0.0, 1.6, 17)
@@ -104,11 +103,12 @@ def test_flat_stance_foot_does_not_slide(name):
 def test_no_branch_flips_joint_rates_and_accelerations_bounded(name):
     """Joint change per frame, across steps and at corners, stays below 25 rad/s and the finite-difference
     acceleration below 3000 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). The largest
-    values occur in the knee at heel strike (see the report); elsewhere the motion is much smoother."""
+    values occur in the knee at heel strike (see the report); elsewhere the motion is much smoother. The
+    joint values themselves are continuous: differences are taken raw, so a 2 pi wrap would fail."""
     _, m = get(name)
     dt = np.diff(m.times)
     for key in walker.JOINT_GROUPS:
-        dq = wrap_angle(np.diff(m.joints[key], axis=0)) / dt[:, None]
+        dq = np.diff(m.joints[key], axis=0) / dt[:, None]
         acc = np.diff(dq, axis=0) / dt[1:, None]
         assert np.abs(dq).max() < 25.0, key
         assert np.abs(acc).max() < 3000.0, key

@@ -269,6 +269,13 @@ class DHChain:
         lo, hi = self.limits[:, 0], self.limits[:, 1]
         return np.all(_rel_to_window(q, lo) <= (hi - lo) + LIMIT_TOL_RAD, axis=-1)
 
+    def in_window(self, q) -> np.ndarray:
+        """(..., 6) the representative (mod 2 pi) of each angle of q inside its limit window, radians.
+
+        An angle outside its window maps to the window's start plus its excess (use ``within_limits``).
+        """
+        return self._in_window(check_shape(q, (6,), "q", finite=False))
+
     def _in_window(self, q: np.ndarray) -> np.ndarray:
         """The representative of each angle in q (..., 6) inside its limit window (start of window if out)."""
         lo = self.limits[:, 0]

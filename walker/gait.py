@@ -793,8 +793,11 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         q_arm_c = _solve(model.right_arm, T_A_c, q0["right_arm"], "right arm")
         half = (np.arange(n_cyc) + sps) % n_cyc
         R_back_c = T_B_c[..., :3, :3] @ model.back_frame(qb_c)[..., :3, :3]
-        joints_c = {"right_leg": q_leg_c, "left_leg": model.right_leg.mirror_joints(q_leg_c[half]),
-                    "right_arm": q_arm_c, "left_arm": model.right_arm.mirror_joints(q_arm_c[half]),
+        # The mirror wraps to (-pi, pi]; the left windows may straddle pi (cos q6 < 0 for the left leg).
+        q_left_leg = model.left_leg.in_window(model.right_leg.mirror_joints(q_leg_c[half]))
+        q_left_arm = model.left_arm.in_window(model.right_arm.mirror_joints(q_arm_c[half]))
+        joints_c = {"right_leg": q_leg_c, "left_leg": q_left_leg,
+                    "right_arm": q_arm_c, "left_arm": q_left_arm,
                     "body": qb_c, "head": _head_joints(R_back_c, psi_c)}
         centers_c, rotations_c = model.segment_poses(joints_c, T_B_c)
         idx = np.arange(F) % n_cyc

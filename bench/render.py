@@ -117,8 +117,19 @@ def main(argv=None) -> int:
             _row("Mitsuba 'aov' (direct + depth + shape_index)", _median_ms(lambda: mi.render(s_aov), 3),
                  "(replaces the direct render)")
 
-        print(f"\n{n}-frame sequence end to end (render_sequence; bare baseline = {n} x {bare:.1f} ms "
-              f"= {n * bare / 1e3:.2f} s):")
+        loaded = [mi.load_dict(scene_dict_from(describe(motion, f, "45", width, height))) for f in frames]
+
+        def bare_sequence() -> float:
+            t0 = time.perf_counter()
+            for sc in loaded:
+                mi.render(sc)
+            return time.perf_counter() - t0
+
+        bare_runs = [bare_sequence() for _ in range(2)]
+        bare_total = min(bare_runs)
+        runs_txt = ", ".join(f"{b:.2f}" for b in bare_runs)
+        print(f"\n{n}-frame sequence end to end (render_sequence); baseline: bare mi.render of the same {n} "
+              f"preloaded scenes, 2 threads = {bare_total:.2f} s (runs {runs_txt}):")
         for workers, comp, preview in ((1, "zip", True), (2, "zip", True), (None, "zip", True),
                                        (1, "zstd", True), (2, "zstd", True), (2, "zip", False)):
             runs = []
@@ -131,12 +142,14 @@ def main(argv=None) -> int:
                                 preview=preview, progress=False, timings=tm)
                 runs.append((time.perf_counter() - t, tm))
             total, tm = min(runs, key=lambda r: r[0])
-            over = total / (n * bare / 1e3) - 1.0
+            over = total / bare_total - 1.0
             label = f"workers={workers} ({tm['workers']}), {comp}, previews={'on' if preview else 'off'}"
             print(f"  {label:<40s} {total:6.2f} s (runs {', '.join(f'{r[0]:.2f}' for r in runs)})  "
                   f"overhead {100 * over:+4.0f} %  [frames {tm['frames_wall']:.2f} s, previews "
                   f"{tm['previews']:.2f} s; per frame and worker: render {1e3 * tm['sum_render'] / n:.0f} ms, "
                   f"EXR {1e3 * tm['sum_exr'] / n:.0f} ms]")
+        print(f"  (baseline again after the runs: {bare_sequence():.2f} s)")
+        del loaded
         print("\nworkers=1 vs 2 by sequence length (zip, previews on) -> render.default_workers threshold:")
         for w_, h_ in ((320, 240), (width, height)):
             for count in (8, 16, 32):

@@ -46,9 +46,9 @@ GIF_MAX_WIDTH = 320
 #: animation still runs in real time), which bounds the preview's memory and size.
 GIF_MAX_FRAMES = 250
 
-#: A pool pays off above about this many 640x480-frame equivalents of work: starting 2 spawn workers that
-#: import Mitsuba costs ~0.6 s, and 2 x 1-thread workers save ~30 ms per 640x480 frame over one process with
-#: Mitsuba's 2 threads (bench/render.py on the 2-core machine).
+#: A pool pays off above about this many 640x480-frame equivalents of work. Measured with bench/render.py on
+#: the 2-core machine (ZIP, previews on): starting 2 spawn workers costs ~0.4 s; 640x480: 16 frames 1.6 s
+#: in-process vs 1.8 s pooled, 32 frames 3.3 vs 3.0 s, 100 frames 8.9 vs 7.9 s; 320x240, 32 frames: 1.2 vs 1.1 s.
 _POOL_MIN_WORK = 30 * 640 * 480
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 
 __all__ = ["scene_dict", "figure_shapes", "describe", "Camera", "FrameScene", "Floor", "reference",
-           "render_sequence"]
+           "render_sequence", "Sweep", "ViewShot", "OrbitShot", "load_sweep"]
 
 # public name -> (module, attribute or None for the module itself)
 _LAZY = {
@@ -20,6 +20,10 @@ _LAZY = {
     "Floor": (".scene", "Floor"),
     "reference": (".reference", None),
     "render_sequence": (".render", "render_sequence"),
+    "Sweep": (".sweeps", "Sweep"),
+    "ViewShot": (".sweeps", "ViewShot"),
+    "OrbitShot": (".sweeps", "OrbitShot"),
+    "load_sweep": (".sweeps", "load_sweep"),
 }
 
 

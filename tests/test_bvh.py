@@ -8,6 +8,8 @@ neither shares code with walker.bvh.
 from __future__ import annotations
 
 import bvhio
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import example, given
@@ -285,28 +287,20 @@ def test_auto_order_avoids_gimbal_lock():
     np.testing.assert_allclose(P, joint_positions(m2)[:, idx], atol=1e-8)
 
 
-def _with(m: Motion, **changes) -> Motion:
-    fields = dict(times=m.times, segments=m.segments, centers=m.centers, semi_axes=m.semi_axes,
-                  rotations=m.rotations, joints=m.joints, body=m.body, phase=m.phase, contact=m.contact,
-                  anchors=m.anchors, meta=m.meta)
-    fields.update(changes)
-    return Motion(**fields)
-
-
 def test_non_rigid_skeleton_is_refused():
     m = make_synthetic_motion(n_frames=6)
     centers = m.centers.copy()
     centers[3, SEGMENTS.index("left_shank")] += [0.0, 0.0, 2e-5]
     with pytest.raises(ValueError, match="not a rigid skeleton.*'left_shank'.*'left_thigh'"):
-        bvh_text(_with(m, centers=centers))
+        bvh_text(replace(m, centers=centers))
     centers[3, SEGMENTS.index("left_shank")] -= [0.0, 0.0, 1.95e-5]  # 5e-7 m: inside the 1e-6 m tolerance
-    bvh_text(_with(m, centers=centers))
+    bvh_text(replace(m, centers=centers))
 
 
 def test_bad_input_raises_value_error(tmp_path):
     m = make_synthetic_motion(n_frames=6)
     with pytest.raises(ValueError, match="motion.anchors must be given"):
-        bvh_text(_with(m, anchors=None))
+        bvh_text(replace(m, anchors=None))
     with pytest.raises(ValueError, match="unit must be one of m, cm"):
         bvh_text(m, unit="mm")
     with pytest.raises(ValueError, match="up must be one of y, z"):
@@ -316,7 +310,7 @@ def test_bad_input_raises_value_error(tmp_path):
     times = m.times.copy()
     times[3] += 0.01
     with pytest.raises(ValueError, match="uniformly spaced"):
-        bvh_text(_with(m, times=times))
+        bvh_text(replace(m, times=times))
     one = make_synthetic_motion(n_frames=1)
     with pytest.raises(ValueError, match="frame_time_s must be given"):
         bvh_text(one)
@@ -332,7 +326,7 @@ def test_bad_input_raises_value_error(tmp_path):
     R = m.rotations.copy()
     R[2, 5] *= 1.01
     with pytest.raises(ValueError, match="proper rotations"):
-        bvh_text(_with(m, rotations=R))
+        bvh_text(replace(m, rotations=R))
 
 
 def test_refuses_to_overwrite(tmp_path):

@@ -4,23 +4,15 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from test_motion_io import CYCLE_S, make_synthetic_motion
-from walker import Motion
 from walker.plot import gait_cycle_frames, joint_profiles, plot_joint_profiles
 
 pytest.importorskip("matplotlib")
-
-
-def _with(m: Motion, **changes) -> Motion:
-    fields = dict(times=m.times, segments=m.segments, centers=m.centers, semi_axes=m.semi_axes,
-                  rotations=m.rotations, joints=m.joints, body=m.body, phase=m.phase, contact=m.contact,
-                  anchors=m.anchors, meta=m.meta)
-    fields.update(changes)
-    return Motion(**fields)
 
 
 def test_cycle_is_found_from_heel_strikes():
@@ -34,12 +26,12 @@ def test_cycle_is_found_from_heel_strikes():
 def test_cycle_falls_back_to_meta_cycle_s():
     m = make_synthetic_motion(n_frames=60, dt=0.04)
     only_one = {"right": np.where(np.arange(60) < 3, 0, 1), "left": m.phase["left"]}
-    assert gait_cycle_frames(_with(m, phase=only_one), "right") == (0, round(CYCLE_S / 0.04))
+    assert gait_cycle_frames(replace(m, phase=only_one), "right") == (0, round(CYCLE_S / 0.04))
     short = make_synthetic_motion(n_frames=20, dt=0.04)
     with pytest.raises(ValueError, match="less than one gait cycle"):
         gait_cycle_frames(short)
     with pytest.raises(ValueError, match="no gait cycle"):
-        gait_cycle_frames(_with(short, meta={}))
+        gait_cycle_frames(replace(short, meta={}))
     with pytest.raises(ValueError, match="side must be"):
         gait_cycle_frames(m, "middle")
 
@@ -71,7 +63,7 @@ def test_angles_near_180_degrees_do_not_jump():
     legs[:, 2] = np.angle(np.exp(1j * raw))
     assert np.abs(np.diff(legs[:, 2])).max() > np.pi  # the stored angle does jump
     joints = dict(m.joints, right_leg=legs)
-    _, q = joint_profiles(_with(m, joints=joints), "leg", cycle=False)
+    _, q = joint_profiles(replace(m, joints=joints), "leg", cycle=False)
     np.testing.assert_allclose(q["right"][:, 2], np.degrees(raw), atol=1e-9)
 
 
@@ -121,7 +113,7 @@ def test_bad_input(tmp_path):
         plot_joint_profiles(m, dpi=0)
     joints = {k: v for k, v in m.joints.items() if k != "left_arm"}
     with pytest.raises(ValueError, match="'left_arm'"):
-        plot_joint_profiles(_with(m, joints=joints))
+        plot_joint_profiles(replace(m, joints=joints))
     (tmp_path / "p.png").write_bytes(b"old")
     with pytest.raises(FileExistsError, match="overwrite=True"):
         plot_joint_profiles(m, tmp_path / "p.png")

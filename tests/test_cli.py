@@ -92,11 +92,23 @@ def test_out_that_is_a_file(tmp_path, capsys):
     _one_error_line(capsys, "exists and is not a folder")
 
 
-@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root can write read-only folders")
-def test_unwritable_out(tmp_path, capsys):
+def _deny_writes_under(monkeypatch, folder):
+    """Root ignores permission bits (CI runs as root): make os.access refuse writes below ``folder`` too."""
+    real = os.access
+
+    def access(path, mode, *args, **kwargs):
+        if mode & os.W_OK and os.path.abspath(path).startswith(str(folder)):
+            return False
+        return real(path, mode, *args, **kwargs)
+
+    monkeypatch.setattr(os, "access", access)
+
+
+def test_unwritable_out(tmp_path, capsys, monkeypatch):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o500)
+    _deny_writes_under(monkeypatch, ro)
     try:
         assert main(["render", "--out", str(ro / "frames")]) == 2
         _one_error_line(capsys, "is not writable")

@@ -134,11 +134,13 @@ def test_missing_folder(tmp_path):
         write_exr(tmp_path / "nope" / "f.exr", _rgb())
 
 
-@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root can write read-only folders")
-def test_read_only_folder(tmp_path):
+def test_read_only_folder(tmp_path, monkeypatch):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o500)
+    real = os.access  # root ignores permission bits (CI runs as root): refuse writes there explicitly too
+    monkeypatch.setattr(os, "access", lambda p, m, *a, **k: False if m & os.W_OK and str(p).startswith(str(ro))
+                        else real(p, m, *a, **k))
     try:
         with pytest.raises(PermissionError, match="not writable"):
             write_exr(ro / "f.exr", _rgb())

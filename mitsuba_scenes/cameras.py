@@ -11,6 +11,7 @@ metres.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Mapping
@@ -68,9 +69,12 @@ def walk_direction(motion) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
-def _semi_axes_sq(motion) -> np.ndarray:
+def _half_extents(motion) -> np.ndarray:
+    """(F, 16, 3) half extents of the ellipsoids along the world axes: sqrt(sum_k (R_ik a_k)^2), metres."""
     a = np.asarray(motion.semi_axes, dtype=np.float64)
-    return np.broadcast_to(a * a, motion.centers.shape)
+    a2 = np.broadcast_to(a * a, motion.centers.shape)[..., None]
+    R = motion.rotations
+    return np.sqrt(((R * R) @ a2)[..., 0])
 
 
 def figure_bounds(motion) -> tuple[np.ndarray, np.ndarray]:
@@ -78,16 +82,35 @@ def figure_bounds(motion) -> tuple[np.ndarray, np.ndarray]:
 
     Exact for ellipsoids: the half extent along world axis i is sqrt(sum_k (R_ik a_k)^2).
     """
-    R = motion.rotations
-    half = np.sqrt(np.einsum("fsij,fsij,fsj->fsi", R, R, _semi_axes_sq(motion)))
+    half = _half_extents(motion)
     return (motion.centers - half).min(axis=1), (motion.centers + half).max(axis=1)
 
 
 def figure_height(motion) -> float:
     """Highest point of the figure over the whole walk, metres above the floor (at least 0.1)."""
-    Rz = motion.rotations[:, :, 2, :]
-    top = motion.centers[..., 2] + np.sqrt(np.einsum("fsj,fsj,fsj->fs", Rz, Rz, _semi_axes_sq(motion)))
-    return max(float(top.max()), 0.1)
+    return _walk_framing(motion)[1]
+
+
+# A Motion is immutable data; its walk-wide framing (direction, top, bounds) is computed once per motion, not
+# once per described frame (on a 5000-frame walk that was 2-12 ms a frame).
+_FRAMING: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _walk_framing(motion) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """(walking direction (3,), figure height m, walk-wide bounds lo (3,), hi (3,)) of ``motion``."""
+    try:
+        return _FRAMING[motion]
+    except (KeyError, TypeError):
+        pass
+    half = _half_extents(motion)
+    top = max(float((motion.centers[..., 2] + half[..., 2]).max()), 0.1)
+    out = (walk_direction(motion), top, (motion.centers - half).min(axis=(0, 1)),
+           (motion.centers + half).max(axis=(0, 1)))
+    try:
+        _FRAMING[motion] = out
+    except TypeError:  # an object that cannot be weakly referenced: no caching
+        pass
+    return out
 
 
 def _eye_direction(direction: np.ndarray, azimuth_deg: float, elevation_deg: float) -> np.ndarray:
@@ -134,15 +157,12 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
                                                                        "elevation_deg", unit="degrees")
     fov = check_range(fov_deg, 0.0, 180.0, "fov_deg", unit="degrees", lo_open=True, hi_open=True)
     fill = check_range(fill, 0.0, 1.0, "fill", lo_open=True)
-    direction = walk_direction(motion)
-    height_m = figure_height(motion)
+    direction, height_m, walk_lo, walk_hi = _walk_framing(motion)
     eye_dir = _eye_direction(direction, az, el)
     if track:
         origin = motion.body[frame, :3, 3]
         target = np.array([origin[0], origin[1], 0.5 * height_m])
     else:
-        lo, hi = figure_bounds(motion)
-        walk_lo, walk_hi = lo.min(axis=0), hi.max(axis=0)
         mid = 0.5 * (walk_lo + walk_hi)
         target = np.array([mid[0], mid[1], 0.5 * height_m])
 

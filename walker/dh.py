@@ -55,53 +55,47 @@ def link_transforms(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
 
     ``dh`` is (6, 4): columns (theta offset rad, r = joint offset m, d = link length m, alpha rad).
     """
-    return np.moveaxis(_link_stack(dh, q), 0, -3)
-
-
-def _link_stack(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """The link transforms link-major, (6, ..., 4, 4): each A_i contiguous, so the chain products are fast."""
-    theta = np.moveaxis(q + dh[:, 0], -1, 0)
+    theta = q + dh[:, 0]
     ct, st = np.cos(theta), np.sin(theta)
-    A = np.zeros((6,) + q.shape[:-1] + (4, 4), dtype=np.float64)
-    for i, (r, d, alpha) in enumerate(dh[:, 1:]):
-        # Rz(t) Tz(r) Tx(d) Rx(a) = [[ct, -st ca,  st sa, d ct],
-        #                            [st,  ct ca, -ct sa, d st],
-        #                            [0,   sa,     ca,    r   ],
-        #                            [0,   0,      0,     1   ]]
-        ca, sa = np.cos(alpha), np.sin(alpha)
-        a, c, s_ = A[i], ct[i], st[i]
-        a[..., 0, 0] = c
-        a[..., 0, 1] = -s_ * ca
-        a[..., 0, 2] = s_ * sa
-        a[..., 0, 3] = d * c
-        a[..., 1, 0] = s_
-        a[..., 1, 1] = c * ca
-        a[..., 1, 2] = -c * sa
-        a[..., 1, 3] = d * s_
-        a[..., 2, 1] = sa
-        a[..., 2, 2] = ca
-        a[..., 2, 3] = r
-        a[..., 3, 3] = 1.0
+    r, d = dh[:, 1], dh[:, 2]
+    ca, sa = np.cos(dh[:, 3]), np.sin(dh[:, 3])
+    A = np.zeros(q.shape + (4, 4), dtype=np.float64)
+    # Rz(t) Tz(r) Tx(d) Rx(a) = [[ct, -st ca,  st sa, d ct],
+    #                            [st,  ct ca, -ct sa, d st],
+    #                            [0,   sa,     ca,    r   ],
+    #                            [0,   0,      0,     1   ]]
+    A[..., 0, 0] = ct
+    A[..., 0, 1] = -st * ca
+    A[..., 0, 2] = st * sa
+    A[..., 0, 3] = d * ct
+    A[..., 1, 0] = st
+    A[..., 1, 1] = ct * ca
+    A[..., 1, 2] = -ct * sa
+    A[..., 1, 3] = d * st
+    A[..., 2, 1] = sa
+    A[..., 2, 2] = ca
+    A[..., 2, 3] = r
+    A[..., 3, 3] = 1.0
     return A
 
 
 def fk_all_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Frames 0..6 in the base, (..., 7, 4, 4); frame 0 is the identity."""
-    A = _link_stack(dh, q)
-    F = np.empty((7,) + q.shape[:-1] + (4, 4), dtype=np.float64)
-    F[0] = np.eye(4)
-    F[1] = A[0]
+    A = link_transforms(dh, q)
+    out = np.empty(q.shape[:-1] + (7, 4, 4), dtype=np.float64)
+    out[..., 0, :, :] = np.eye(4)
+    out[..., 1, :, :] = A[..., 0, :, :]
     for i in range(1, 6):  # six links, not a loop over poses
-        np.matmul(F[i], A[i], out=F[i + 1])
-    return np.moveaxis(F, 0, -3)
+        out[..., i + 1, :, :] = out[..., i, :, :] @ A[..., i, :, :]
+    return out
 
 
 def fk_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     """End-effector pose (..., 4, 4) in the base frame."""
-    A = _link_stack(dh, q)
-    T = A[0]
+    A = link_transforms(dh, q)
+    T = A[..., 0, :, :]
     for i in range(1, 6):
-        T = T @ A[i]
+        T = T @ A[..., i, :, :]
     return T
 
 

@@ -12,8 +12,10 @@ ONE line ``walker: error: ...`` on stderr and exits with code 2 before anything 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 __all__ = ["main", "build_parser", "parse_size"]
@@ -22,6 +24,9 @@ __all__ = ["main", "build_parser", "parse_size"]
 EXIT_USAGE = 2
 
 _VIEWS = ("45", "side", "front")
+
+#: Largest image the CLI renders (pixels): a frame's film, EXR and depth/id buffers stay within a few GB.
+MAX_PIXELS = 8192 * 4096
 
 
 class _UsageError(Exception):
@@ -44,6 +49,9 @@ def parse_size(text: str) -> tuple[int, int]:
         raise ValueError(f"--size must be WIDTHxHEIGHT in pixels (e.g. 640x480), got {text!r}") from None
     if not (1 <= w <= 16384 and 1 <= h <= 16384):
         raise ValueError(f"--size must have width and height in [1, 16384] pixels, got {text!r}")
+    if w * h > MAX_PIXELS:
+        raise ValueError(f"--size must have at most {MAX_PIXELS:,} pixels (e.g. 8192x4096), got {text!r} "
+                         f"({w * h:,})")
     return w, h
 
 
@@ -119,7 +127,11 @@ def _make_motion(args, min_frames: int = 1):
     sps = args.samples_per_step
     if sps < 2:
         raise ValueError(f"--samples-per-step must be an integer >= 2, got {sps}")
-    sps = max(sps, math.ceil(min_frames / args.steps))
+    needed = math.ceil(min_frames / args.steps)
+    if needed > sps:
+        print(f"walker: note: --samples-per-step raised from {sps} to {needed} so the walk has the sweep's "
+              f"{min_frames} frames", file=sys.stderr)
+        sps = needed
     try:
         model = walker.HumanModel(height=args.height_m)
     except ValueError as exc:
@@ -132,6 +144,7 @@ def _make_motion(args, min_frames: int = 1):
 
 def _check_new_file(path: Path, overwrite: bool, flag: str) -> None:
     from .exr import check_writable_target
+
 
     try:
         check_writable_target(path, overwrite)
@@ -169,12 +182,15 @@ def _cmd_render(args, sweep=None) -> int:
             options["track"] = False
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be an integer >= 1, got {args.workers}")
+    if not args.out.strip():
+        raise ValueError("--out must name a folder, got an empty string")
     _check_out(Path(args.out))
     motion = _make_motion(args, min_frames=sweep.fixed_frames + 1 if sweep is not None else 1)
-    files = render_sequence(motion, Path(args.out), view, width, height, workers=args.workers,
-                            depth=args.depth, segment_ids=args.segment_ids, overwrite=args.overwrite,
-                            preview=not args.no_preview, progress=not args.no_progress,
-                            floor=not args.no_floor, compression=args.compression, **options)
+    with _os_errors("--out", args.out):
+        files = render_sequence(motion, Path(args.out), view, width, height, workers=args.workers,
+                                depth=args.depth, segment_ids=args.segment_ids, overwrite=args.overwrite,
+                                preview=not args.no_preview, progress=not args.no_progress,
+                                floor=not args.no_floor, compression=args.compression, **options)
     _summary(files, Path(args.out), sys.stdout)
     return 0
 
@@ -203,6 +219,11 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_plot(args) -> int:
+    if not args.out.strip():
+        raise ValueError("--out must name a file, got an empty string")
+    if args.steps < 2:
+        raise ValueError(f"--steps must be >= 2 for a plot over one gait cycle (a cycle is two steps), "
+                         f"got {args.steps}")
     out = Path(args.out)
     _check_new_file(out, args.overwrite, "--out")
     try:
@@ -211,7 +232,8 @@ def _cmd_plot(args) -> int:
         raise ImportError(f"walker plot is not available: {exc}") from None
     motion = _make_motion(args)
     try:
-        plot_joint_profiles(motion, out, overwrite=args.overwrite)
+        with _os_errors("--out", out):
+            plot_joint_profiles(motion, out, overwrite=args.overwrite)
     except ImportError as exc:
         raise ImportError(f"walker plot needs matplotlib: pip install \"walker[plot]\" ({exc})") from None
     print(f"wrote {out}")
@@ -219,18 +241,36 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_export(args) -> int:
+    if not args.bvh.strip():
+        raise ValueError("--bvh must name a file, got an empty string")
     out = Path(args.bvh)
     _check_new_file(out, args.overwrite, "--bvh")
     motion = _make_motion(args)
-    motion.to_bvh(out, overwrite=args.overwrite)
+    with _os_errors("--bvh", out):
+        motion.to_bvh(out, overwrite=args.overwrite)
     print(f"wrote {out} ({motion.n_frames} frames)")
     return 0
+
+
+@contextlib.contextmanager
+def _os_errors(flag: str, path):
+    """Report an operating-system error while writing as ``flag 'path': reason`` (one line, exit 2)."""
+    try:
+        yield
+    except FileExistsError:
+        raise
+    except OSError as exc:
+        raise _OutputError(f"{flag} {str(path)!r}: {exc.strerror or exc}") from None
+
+
+class _OutputError(Exception):
+    """An output could not be written (disk full, a special file system...): one line, exit 2."""
 
 
 _COMMANDS = {"render": _cmd_render, "sweep": _cmd_sweep, "plot": _cmd_plot, "export": _cmd_export}
 
 #: Exceptions that mean bad input or environment: one line on stderr, exit code 2.
-_USER_ERRORS = (_UsageError, ValueError, FileExistsError, FileNotFoundError, NotADirectoryError,
+_USER_ERRORS = (_UsageError, _OutputError, ValueError, FileExistsError, FileNotFoundError, NotADirectoryError,
                 IsADirectoryError, PermissionError, ImportError)
 
 
@@ -252,6 +292,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("walker: interrupted", file=sys.stderr)
         return 130
+    except (MemoryError, BrokenProcessPool) as exc:
+        print(f"walker: error: rendering failed ({type(exc).__name__}: a worker ran out of memory or died); "
+              "try a smaller --size or --workers 1", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

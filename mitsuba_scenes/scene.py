@@ -302,8 +302,16 @@ def describe(motion, frame: int, view="45", width: int = 640, height: int = 480,
     ValueError
         naming the parameter: unknown view or option, bad size, frame out of range, bad colour.
     """
+    from walker import Motion
+
     from . import cameras
 
+    if not isinstance(motion, Motion):
+        raise ValueError(f"motion must be a walker.Motion, got {type(motion).__name__}")
+    if not isinstance(floor, (bool, np.bool_)):
+        raise ValueError(f"floor must be True or False, got {floor!r}")
+    if isinstance(view, (int, np.integer)) and not isinstance(view, bool) and int(view) == 45:
+        view = "45"  # the paper's own name for the view; an integer is the natural thing to type
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
         raise ValueError(f"unknown option(s) {unknown}; allowed options: {', '.join(OPTIONS)}")

@@ -186,3 +186,51 @@ def test_cli_and_helpers_do_not_import_mitsuba():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     assert r.returncode == 0, r.stderr
+
+
+def test_empty_output_names_are_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an empty --out must not mean "the current folder"
+    for argv, flag in ((["render", *TINY, "--out", ""], "--out"), (["export", "--bvh", ""], "--bvh"),
+                       (["plot", "--out", " "], "--out")):
+        assert main(argv) == 2
+        _one_error_line(capsys, flag, "empty")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_size_with_too_many_pixels_is_refused(tmp_path, capsys):
+    assert main(["render", "--size", "16384x16384", "--out", str(tmp_path / "o")]) == 2
+    _one_error_line(capsys, "--size", "33,554,432")
+    assert not (tmp_path / "o").exists()
+
+
+def test_plot_over_a_cycle_needs_two_steps(tmp_path, capsys):
+    assert main(["plot", "--steps", "1", "--out", str(tmp_path / "p.png")]) == 2
+    _one_error_line(capsys, "--steps", ">= 2")
+
+
+def test_os_errors_while_writing_name_the_flag_and_the_users_path(tmp_path, capsys, monkeypatch):
+    """A full disk (or a special file system) reports the user's path, not our temporary file's."""
+    import errno
+
+    import mitsuba_scenes.render as render_mod
+
+    def no_space(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "o" / ".frame_0000.exr.x.tmp"))
+
+    monkeypatch.setattr(render_mod, "render_sequence", no_space)
+    assert main(["render", *TINY, "--out", str(tmp_path / "o")]) == 2
+    line = _one_error_line(capsys, "--out", repr(str(tmp_path / "o")), "No space left on device")
+    assert ".tmp" not in line
+
+
+def test_a_dead_worker_is_one_line_not_a_traceback(tmp_path, capsys, monkeypatch):
+    from concurrent.futures.process import BrokenProcessPool
+
+    import mitsuba_scenes.render as render_mod
+
+    def dies(*args, **kwargs):
+        raise BrokenProcessPool("A process in the process pool was terminated abruptly")
+
+    monkeypatch.setattr(render_mod, "render_sequence", dies)
+    assert main(["render", *TINY, "--out", str(tmp_path / "o")]) == 1
+    _one_error_line(capsys, "worker", "--size")

@@ -142,3 +142,18 @@ def _repo_root():
     import pathlib
 
     return str(pathlib.Path(__file__).resolve().parents[1])
+
+
+def test_describe_rejects_what_is_not_a_motion_or_a_flag(walk):
+    with pytest.raises(ValueError, match="motion must be a walker.Motion"):
+        describe("walk.npz", 0)
+    with pytest.raises(ValueError, match="floor must be True or False"):
+        describe(walk, 0, floor="no")
+
+
+def test_view_45_may_be_given_as_a_number(walk):
+    a, b = describe(walk, 3, view=45), describe(walk, 3, view="45")
+    assert a.view == b.view == "45"
+    np.testing.assert_array_equal(a.camera.eye, b.camera.eye)
+    with pytest.raises(ValueError, match="view"):
+        describe(walk, 3, view=30)

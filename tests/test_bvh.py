@@ -325,7 +325,7 @@ def test_bad_input_raises_value_error(tmp_path):
         bvh_text(make_synthetic_motion(n_frames=3), parents=(2, 0, 1, -1) + PARENTS[4:])
     R = m.rotations.copy()
     R[2, 5] *= 1.01
-    with pytest.raises(ValueError, match="proper rotations"):
+    with pytest.raises(ValueError, match="rotation matrices|proper rotations"):
         bvh_text(replace(m, rotations=R))
 
 

@@ -246,3 +246,17 @@ def test_real_walk_round_trip(tmp_path):
 
 def _meta_json(meta) -> str:
     return json.dumps({k: (v.item() if isinstance(v, np.generic) else v) for k, v in meta.items()})
+
+
+def test_motion_refuses_rotations_that_are_not_rotations():
+    from dataclasses import replace
+
+    m = make_synthetic_motion(n_frames=4)
+    with pytest.raises(ValueError, match="rotations must be rotation matrices"):
+        replace(m, rotations=m.rotations * 2.0)
+    mirrored = m.rotations.copy()
+    mirrored[..., :, 0] *= -1.0
+    with pytest.raises(ValueError, match="rotations must be rotation matrices"):
+        replace(m, rotations=mirrored)
+    with pytest.raises(ValueError, match="semi_axes positive"):
+        replace(m, semi_axes=-m.semi_axes)

@@ -82,6 +82,14 @@ class Motion:
             raise ValueError(f"rotations must have shape ({F}, {S}, 3, 3), got {self.rotations.shape}")
         if self.body.shape != (F, 4, 4):
             raise ValueError(f"body must have shape ({F}, 4, 4), got {self.body.shape}")
+        R = self.rotations
+        if R.size:
+            err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
+            if not err <= 1e-6 or np.any(np.linalg.det(R) <= 0):
+                raise ValueError("rotations must be rotation matrices (orthonormal columns, det +1); "
+                                 f"max |R^T R - I| = {err:.3g}")
+        if not np.all(np.isfinite(self.centers)) or not np.all(self.semi_axes > 0):
+            raise ValueError("centers must be finite and semi_axes positive (metres)")
 
     @property
     def n_frames(self) -> int:

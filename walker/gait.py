@@ -50,7 +50,8 @@ from .path import Path
 
 __all__ = [
     "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "speed_range", "cycle_laws", "pelvis_translation",
-    "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "lowest_point_z",
+    "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "push_off_knee",
+    "lowest_point_z",
     "walk",
 ]
 
@@ -62,33 +63,59 @@ PHASES = ("heel_strike", "foot_flat", "push_off", "swing")
 #: no longer span a step with a bent knee (and the arm arc would exceed the paper's 30 deg).
 RV_RANGE = (0.5, 2.3)
 
-#: Knee flexion of a stance leg that decides the height of {B} at heel strike and mid-stance (Boulic's knee
-#: never goes below 3 deg, gait.md §1.5; with 8 deg the knee's turn from extension to flexion at heel strike
-#: stays within the bounds tested).
-KNEE_MIN_FLEXION_RAD = np.deg2rad(8.0)
+#: Knee flexion (radians) of the leading stance leg at heel strike and after its loading response: the height
+#: of {B} is planned from it (Boulic's knee: 3 deg, gait.md §1.5; norms 0-5 deg at initial contact, §2.3).
+KNEE_MIN_FLEXION_RAD = np.deg2rad(5.0)
 
 #: Normalised time of foot flat (end of phase 0): Boulic's ankle control point at 8 % (gait.md §2.2).
 T_FOOT_FLAT = 0.08
 
 #: Phase at which the flat stance foot's ankle lies below the hip's mean track (places the footprints).
-T_OVER_ANKLE = 0.25
+T_OVER_ANKLE = 0.2
+T_OVER_ANKLE_SLOPE = 0.025
+PIVOT_END = 1.0
+PIVOT_GAIN = 0.75
+HEIGHT_GRID_PER_CYCLE = 400
+BISECTIONS = 20
 
-#: Stance knee profile (``stance_knee``): loading-response bump and push-off rise, radians.
+#: Leading stance knee (``stance_knee``): a sin^2 loading-response bump of this height over [0, LOADING_END]
+#: (peak 17 deg at 15 %, norms 15-20 deg at 12-15 %, gait.md §2.3). After LOADING_END the height of {B}
+#: blends towards the next leading leg.
 LOADING_KNEE_RAD = np.deg2rad(12.0)
-PUSH_OFF_KNEE_RAD = np.deg2rad(30.0)
+LOADING_END = 0.3
+
+TRAIL_START = 0.38
+PUSH_OFF_DORSIFLEXION_RAD = np.deg2rad(12.0)
+BRIDGE_START = 0.44
+BRIDGE_START_SLOPE = 0.0
+
+#: Trailing (push-off) knee target at toe off (norm ~40 deg, gait.md §2.3), reached by a u^2 rise from the
+#: heel-off time of ``cycle_params``; the foot's pitch about its toe is chosen so the knee follows it.
+KNEE_TOE_OFF_RAD = np.deg2rad(36.0)
+
+PUSH_OFF_KNEE_POWER = 2.0
+
+#: Width of the smooth maximum between the flat foot's knee and the push-off target: the heel rises where the
+#: target comes within this of the flat foot's knee.
+PUSH_OFF_SMOOTH_RAD = np.deg2rad(2.0)
+
+#: Largest ankle dorsiflexion (radians) the planner gives a flat or push-off foot (AAOS limit 20 deg).
+PUSH_OFF_DORSIFLEXION_MAX_RAD = np.deg2rad(17.0)
+
+PUSH_OFF_PITCH_CAP_RAD = np.deg2rad(78.0)
+CAP_SMOOTH_M = 0.03
+CAP_GROWTH = 40.0
+CAP_MAX_DROP_M = 0.04
+
+#: Largest push-off foot pitch (heel up, radians): the ellipsoid foot on its tip.
+PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
 
 #: Largest toe-up foot pitch at heel strike, radians.
 HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
 
-#: Horizontal lead of the hip over the flat foot's ankle at heel off, in units of Ht (~12 deg of shank lean).
+#: Horizontal lead of the hip over the flat foot's ankle at which the push-off knee target starts to rise, in
+#: units of Ht (~12 deg of shank lean).
 HEEL_OFF_LEAD = 0.17
-
-#: Half-width (cycles) of the smoothing that turns the legs' reach ceiling into the height of {B}.
-ENVELOPE_HALF_WIDTH = 0.02
-
-#: Foot pitch at toe-off (heel up, radians). Steeper than clinical foot-floor angles (45-60 deg): the ellipsoid
-#: foot rolls onto its rounded tip, and a lower pitch leaves the trailing knee too straight at toe off.
-TOE_OFF_PITCH_RAD = np.deg2rad(70.0)
 
 #: Least height of the swing foot's lowest point at mid-swing per metre of stature (a sine bump along
 #: the swing): ~1.5 cm minimum toe clearance at 1.75 m.
@@ -97,11 +124,6 @@ SWING_CLEARANCE_PER_M = 0.015 / 1.75
 #: Order n of the end-blending functions (1 - u)^n (1 + n u): how fast an end correction fades along the
 #: swing (n = 6: to 33 % at u = 0.3).
 BLEND_ORDER = 6
-
-#: Phase grid (samples per cycle) on which the height of {B} is planned, and the oversampling of the legs'
-#: reach ceiling within each grid interval.
-HEIGHT_GRID_PER_CYCLE = 200
-CEILING_OVERSAMPLING = 3
 
 #: Width (metres) of the smooth maximum that raises the swing foot above its clearance.
 CLEARANCE_SMOOTH_M = 0.01
@@ -172,6 +194,20 @@ def pelvis_rotation(t, rv) -> np.ndarray:
     shape = np.where(h < 0.15, 1.0 - np.cos(np.pi * h / 0.15), 1.0 + np.cos(np.pi * (h - 0.15) / 0.35))
     lst = np.where(tt < 0.5, -a2, a2) * shape
     return np.deg2rad(np.stack(np.broadcast_arrays(torsion, tilt, lst), axis=-1))
+
+
+def _pivot(u):
+    """Share (0..1) of the push-off turn of the stance foot towards the path's heading at push-off progress u
+    in [0, 1]: complete by u = PIVOT_END (C1), while the heel is still low, so the turn does not become an
+    ankle roll when the foot stands on its tip."""
+    v = np.clip(u / PIVOT_END, 0.0, 1.0)
+    return PIVOT_GAIN * v * (2.0 - v)
+
+
+def _t_over_ankle(rv):
+    """Normalised time at which the flat stance foot's ankle lies below the hip's mean track: T_OVER_ANKLE,
+    later above rv = 1.5 by T_OVER_ANKLE_SLOPE per unit rv (long strides: the trailing foot nearer)."""
+    return T_OVER_ANKLE + T_OVER_ANKLE_SLOPE * np.clip(np.asarray(rv, dtype=np.float64) - 1.5, 0.0, None)
 
 
 def pchip_periodic(x, y, t) -> np.ndarray:
@@ -269,17 +305,30 @@ def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
     return np.deg2rad(np.stack([hip, knee, ankle], axis=-1)).reshape(shape + (3,))
 
 
-def stance_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
-    """Knee flexion (radians) the stance leg is given where it decides the height of {B}.
+def stance_knee(t, rv=1.3) -> np.ndarray:
+    """Knee flexion (radians) of the leading stance leg, from which the height of {B} is planned.
 
-    KNEE_MIN_FLEXION_RAD at heel strike, a loading-response bump of +12 deg peaking at t = 0.15, the minimum
-    again through mid-stance, then rising by 30 deg from heel off to toe off (norms of gait.md §2.3: 0-5 at
-    initial contact, 15-20 in loading response, ~40 at toe off). C1 in t; t normalised cycle time.
+    KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump LOADING_KNEE_RAD sin^2(pi t /
+    LOADING_END) (norms of gait.md §2.3: 0-5 deg at initial contact, 15-20 in loading response), then the
+    minimum again. Above rv = 1.3 the bump grows like Boulic's regime-c loading knee, by 22 u deg with
+    u = (rv - 1.3) / 1.7 (gait.md §1.5). C1 in t; t normalised cycle time, rv normalised speed (1/s).
     """
     t = np.asarray(t, dtype=np.float64)
-    load = np.where(t < 0.3, np.sin(np.pi * t / 0.3) ** 2, 0.0)
-    u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, 1.0)
-    return KNEE_MIN_FLEXION_RAD + LOADING_KNEE_RAD * load + PUSH_OFF_KNEE_RAD * u * u
+    u = np.clip((np.asarray(rv, dtype=np.float64) - 1.3) / 1.7, 0.0, None)
+    load = np.where((t > 0.0) & (t < LOADING_END), np.sin(np.pi * t / LOADING_END) ** 2, 0.0)
+    return KNEE_MIN_FLEXION_RAD + (LOADING_KNEE_RAD + np.deg2rad(40.0) * u) * load
+
+
+def push_off_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
+    """Knee flexion target (radians) of the trailing stance leg: 2 PUSH_OFF_SMOOTH_RAD below
+    KNEE_MIN_FLEXION_RAD until ``t_heel_off``, then a u^2 rise to KNEE_TOE_OFF_RAD at ``t_toe_off`` (a
+    monotone rise into the swing's flexion, gait.md §2.3: ~40 deg at toe off). Where it exceeds the knee of
+    the flat foot, the heel rises so that the knee follows it."""
+    t = np.asarray(t, dtype=np.float64)
+    k0 = KNEE_MIN_FLEXION_RAD - 2.0 * PUSH_OFF_SMOOTH_RAD
+    u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, None)
+    u = np.minimum(u, 1.0)
+    return k0 + (KNEE_TOE_OFF_RAD - k0) * (1.0 - (1.0 - u) ** PUSH_OFF_KNEE_POWER)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -364,6 +413,7 @@ class _Plan:
         self.ankle_F = np.array([-(model.foot_length - model.heel_to_ankle), 0.0, model.ankle_height])
         self._build_tables(steps)
         self._build_roll_table()
+        self._cycle_cache = {}  # side -> {cycle k: (rv, t_to, t_ho, p_hs)}
         self.height_fn = None  # phi -> height of {B} (metres); None: Boulic's vertical law about 0
 
     # -- progression along the path ------------------------------------------------------------------
@@ -411,8 +461,9 @@ class _Plan:
         return self.speed_at_phi(phi) / self.Ht
 
     # -- body ----------------------------------------------------------------------------------------
-    def body(self, phi):
-        """T_B2W (..., 4, 4) (height: Boulic's vertical oscillation only), q_body (..., 3), heading (...)."""
+    def body(self, phi, level=False):
+        """T_B2W (..., 4, 4), q_body (..., 3), heading (...). The height of {B} is ``height_fn`` (Boulic's
+        vertical oscillation if None), or 0 with ``level``."""
         phi = np.asarray(phi, dtype=np.float64)
         t = np.mod(phi, 1.0)
         rv = self.rv_at_phi(phi)
@@ -423,7 +474,10 @@ class _Plan:
         left = np.stack([-np.sin(psi), np.cos(psi)], -1)
         p = np.empty(phi.shape + (3,))
         p[..., :2] = xy + tr[..., 0:1] * fwd + tr[..., 1:2] * left
-        p[..., 2] = tr[..., 2] if self.height_fn is None else self.height_fn(phi)
+        if level:
+            p[..., 2] = 0.0
+        else:
+            p[..., 2] = tr[..., 2] if self.height_fn is None else self.height_fn(phi)
         R = _rot_z3(psi) @ _rot_x3(rot[..., 2])
         q_body = np.stack([rot[..., 0], rot[..., 1], thorax_torsion(t, rv) - rot[..., 0]], axis=-1)
         return _pose(R, p), q_body, psi
@@ -455,24 +509,34 @@ class _Plan:
     # -- footprints and per-cycle parameters ---------------------------------------------------------
     def cycle_params(self, side, k):
         """Per-cycle parameters of a foot's cycle k (...): rv, toe-off time, heel-off time, heel-strike pitch."""
-        off = 0.0 if side == "right" else 0.5
         k = np.asarray(k, dtype=np.float64)
         ku, inv = np.unique(k, return_inverse=True)  # a few cycles, many samples
-        rv = self.rv_at_phi(ku + off + 0.5)[inv].reshape(k.shape)
-        t_to = cycle_laws(rv)["stance_fraction"]
-        ang = sagittal_angles(0.0, rv, t_to)
-        # toe-up foot angle of Boulic's leg at heel strike, capped (clinical foot-floor angles 15-25 deg)
-        p_hs = np.minimum(ang[..., 0] - ang[..., 1] + ang[..., 2], HEEL_STRIKE_PITCH_MAX_RAD)
-        # Heel off once the hip is HEEL_OFF_LEAD x Ht ahead of the flat foot's ankle (earlier when faster),
-        # at the latest 1 - toe-off (phase 2 then centres on the other heel strike, Section 4.1).
-        t_ho = np.clip(T_OVER_ANKLE + HEEL_OFF_LEAD / cycle_laws(rv)["rel_stride"], T_FOOT_FLAT + 0.1, 1.0 - t_to)
+        cache = self._cycle_cache.setdefault(side, {})
+        new = [x for x in ku.tolist() if x not in cache]
+        if new:
+            off = 0.0 if side == "right" else 0.5
+            kn = np.asarray(new)
+            rv = self.rv_at_phi(kn + off + 0.5)
+            t_to = cycle_laws(rv)["stance_fraction"]
+            ang = sagittal_angles(0.0, rv, t_to)
+            # toe-up foot angle of Boulic's leg at heel strike, capped (clinical foot-floor angles 15-25 deg)
+            p_hs = np.minimum(ang[..., 0] - ang[..., 1] + ang[..., 2], HEEL_STRIKE_PITCH_MAX_RAD)
+            # Push-off knee rise once the hip is HEEL_OFF_LEAD x Ht ahead of the flat foot's ankle (earlier when
+            # faster), at the latest 1 - toe-off.
+            t_ho = np.clip(_t_over_ankle(rv) + HEEL_OFF_LEAD / cycle_laws(rv)["rel_stride"], T_FOOT_FLAT + 0.1,
+                           1.0 - t_to)
+            for i, x in enumerate(new):
+                cache[x] = (rv[i], t_to[i], t_ho[i], p_hs[i])
+        table = np.array([cache[x] for x in ku.tolist()]).reshape(-1, 4)[inv.reshape(-1)]
+        rv, t_to, t_ho, p_hs = (table[:, i].reshape(k.shape) for i in range(4))
         return rv, t_to, t_ho, p_hs
 
     def footprint(self, side, k):
         """Flat-foot floor contact point (..., 3) and heading (...) of a foot's stance k."""
         off = 0.0 if side == "right" else 0.5
         sgn = -1.0 if side == "right" else 1.0
-        s = self.s_of_phi(np.asarray(k, dtype=np.float64) + off + T_OVER_ANKLE)
+        rv = self.cycle_params(side, k)[0]
+        s = self.s_of_phi(np.asarray(k, dtype=np.float64) + off + _t_over_ankle(rv))
         xy, psi = self.path.pose_at(s)
         left = np.stack([-np.sin(psi), np.cos(psi)], -1)
         ankle = xy + sgn * self.step_width / 2 * left
@@ -481,20 +545,88 @@ class _Plan:
         contact[..., :2] = ankle - back * np.stack([np.cos(psi), np.sin(psi)], -1)
         return contact, psi
 
-    def stance_pose(self, side, k, t):
-        """Foot pose T_F2W during stance k at normalised time t in [0, toe-off] (phases 0-2)."""
-        _, t_to, t_ho, p_hs = self.cycle_params(side, k)
+    def _base_pose(self, side, k, t):
+        """Foot pose T_F2W of stance k at t (...) with the heel down: rolled from toe-up at heel strike to flat
+        at T_FOOT_FLAT, flat after."""
+        _, _, _, p_hs = self.cycle_params(side, k)
         contact, psi = self.footprint(side, k)
         t = np.asarray(t, dtype=np.float64)
         u0 = np.clip(1.0 - t / T_FOOT_FLAT, 0.0, 1.0)
-        u2 = np.clip((t - t_ho) / (t_to - t_ho), 0.0, None)
-        pitch = np.where(t < T_FOOT_FLAT, -p_hs * u0 * u0 * (3.0 - 2.0 * u0),
-                         np.where(t < t_ho, 0.0, TOE_OFF_PITCH_RAD * (u2 * (2.0 - u2)) ** 2))
-        # On a curve the foot pivots on its toe during push-off, turning towards the path's heading.
+        return self._rolled(contact, psi, -p_hs * u0 * u0 * (3.0 - 2.0 * u0))
+
+    def _rolled_ankle(self, contact_flat, psi, yaw, pitch):
+        """Ankle (..., 3) of the foot of ``_rolled`` (same arguments), without building the pose."""
+        a = self.a_F
+        sp, cp = np.sin(pitch), np.cos(pitch)
+        h = np.sqrt((a[0] * sp) ** 2 + (a[2] * cp) ** 2)
+        r = self.ankle_F - self.c_F
+        ex, ez = r[0] - a[0] ** 2 * sp / h, r[2] + a[2] ** 2 * cp / h  # ankle - lowest point, in {F}
+        vx, vz = cp * ex + sp * ez, -sp * ex + cp * ez  # rotated by the pitch (about y)
+        roll = np.interp(pitch, self._roll_p, self._roll_s)
+        out = contact_flat + roll[..., None] * np.stack([np.cos(psi), np.sin(psi), 0 * psi], -1)
+        return out + np.stack([np.cos(yaw) * vx, np.sin(yaw) * vx, vz], -1)
+
+    def _stance(self, side, k, t):
+        """Foot pose T_F2W (..., 4, 4) during stance k at t in [0, toe-off] (phases 0-2) and the push-off
+        mask (...) (phase 2: heel up).
+
+        Heel down as ``_base_pose`` until the knee of the flat foot (under the planned hip) comes within
+        PUSH_OFF_SMOOTH_RAD of ``push_off_knee``; from then on the knee is their smooth maximum and the foot
+        pitch about its rolling toe is solved for it (bisection on the hip-ankle distance, which falls as the
+        heel rises): the trailing knee follows its target instead of a fixed pitch profile.
+        """
+        k = np.asarray(k, dtype=np.float64)
+        t = np.asarray(t, dtype=np.float64)
+        k, t = np.broadcast_arrays(k, t)
+        _, t_to, t_ho, _ = self.cycle_params(side, k)
+        T = self._base_pose(side, k, t)
+        push = t >= LOADING_END
+        if not np.any(push):
+            return T, push
+        kp, tp = k[push], t[push]
+        contact, psi = self.footprint(side, kp)
         off = 0.0 if side == "right" else 0.5
-        _, heading = self.path.pose_at(self.s_of_phi(np.asarray(k, dtype=np.float64) + off + t))
-        pivot = np.where(t > t_ho, np.minimum(u2, 1.0) * (2.0 - np.minimum(u2, 1.0)), 0.0)
-        return self._rolled(contact, psi, pitch, psi + pivot * wrap_angle(heading - psi))
+        T_B2W, q_body, psi_b = self.body(kp + off + tp)
+        hip = (T_B2W @ self.model.leg_base(side, q_body))[..., :3, 3]
+        L1, L2 = self.model.thigh, self.model.shank
+        d_flat = np.linalg.norm(self._ankle_of(T[push]) - hip, axis=-1)
+        c = (d_flat * d_flat - L1 * L1 - L2 * L2) / (2 * L1 * L2)
+        k_flat = np.arccos(np.clip(c, -1.0, 1.0)) - np.sqrt(2.0 * np.maximum(c - 1.0, 0.0))
+        x = (push_off_knee(tp, t_ho[push], t_to[push]) - k_flat) / PUSH_OFF_SMOOTH_RAD
+        knee = k_flat + PUSH_OFF_SMOOTH_RAD * np.where(x >= 1.0, x, np.where(x > -1.0, 0.25 * (x + 1.0) ** 2, 0.0))
+        d_goal = np.sqrt(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(knee))
+        # On a curve the foot pivots on its toe during push-off, turning towards the path's heading.
+        u2 = np.clip((tp - t_ho[push]) / (t_to[push] - t_ho[push]), 0.0, 1.0)
+        _, heading = self.path.pose_at(self.s_of_phi(kp + off + tp))
+        yaw = psi + _pivot(u2) * wrap_angle(heading - psi)
+        cb, sb = np.cos(psi_b), np.sin(psi_b)
+
+        def enough(pitch):
+            # the heel is high enough: the knee at least at its target and the ankle's dorsiflexion
+            # (shank lean minus foot pitch, sagittal) within PUSH_OFF_DORSIFLEXION_MAX_RAD
+            v = self._rolled_ankle(contact, psi, yaw, pitch) - hip
+            fwd, upw = cb * v[..., 0] + sb * v[..., 1], v[..., 2]
+            a_th, kn = np.moveaxis(self._planar_ik(fwd, upw), -1, 0)
+            return (np.linalg.norm(v, axis=-1) <= d_goal) & (kn - a_th - pitch <= PUSH_OFF_DORSIFLEXION_MAX_RAD)
+
+        up = ~enough(np.zeros_like(tp))
+        lo = np.zeros_like(tp)
+        hi = np.full_like(tp, PUSH_OFF_PITCH_MAX_RAD)
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            ok = enough(mid)
+            lo, hi = np.where(ok, lo, mid), np.where(ok, mid, hi)
+        pitch = 0.5 * (lo + hi)
+        pitch = np.where(up, pitch, 0.0)
+        T = T.copy()
+        T[push] = self._rolled(contact, psi, pitch, yaw)
+        mask = np.zeros(t.shape, dtype=bool)
+        mask[push] = up
+        return T, mask
+
+    def stance_pose(self, side, k, t):
+        """Foot pose T_F2W during stance k at normalised time t in [0, toe-off] (phases 0-2), ``_stance``."""
+        return self._stance(side, k, t)[0]
 
     def _ankle_of(self, T):
         return T[..., :3, 3] + np.einsum("...ij,...j->...i", T[..., :3, :3], self.ankle_F)
@@ -601,16 +733,6 @@ class _Plan:
         ankle[..., 2] = a + fade * (smax - a)
         return _pose(R, ankle - np.einsum("...ij,...j->...i", R, self.ankle_F))
 
-    def stance_frames(self, side, phi):
-        """Stance foot poses T_F2W (..., 4, 4) at global phases and a mask (...) of the stance frames (the
-        pose at toe-off is repeated through the swing)."""
-        phi = np.asarray(phi, dtype=np.float64)
-        local = phi - (0.0 if side == "right" else 0.5)
-        k = np.floor(local)
-        t = local - k
-        _, t_to, t_ho, _ = self.cycle_params(side, k)
-        return self.stance_pose(side, k, np.minimum(t, t_to)), t < t_to, stance_knee(t, t_ho, t_to)
-
     def foot(self, side, phi):
         """Foot poses T_F2W (..., 4, 4), phase labels (...) int and contact (...) bool at global phases."""
         phi = np.asarray(phi, dtype=np.float64)
@@ -618,9 +740,9 @@ class _Plan:
         k = np.floor(local)
         t = local - k
         _, t_to, t_ho, _ = self.cycle_params(side, k)
-        label = np.where(t < T_FOOT_FLAT, 0, np.where(t < t_ho, 1, np.where(t < t_to, 2, 3)))
-        T = np.where((label < 3)[..., None, None], self.stance_pose(side, k, np.minimum(t, t_to)),
-                     self.swing_pose(side, k, np.maximum(t, t_to)))
+        T_st, push = self._stance(side, k, np.minimum(t, t_to))
+        label = np.where(t < T_FOOT_FLAT, 0, np.where(t >= t_to, 3, np.where(push, 2, 1)))
+        T = np.where((label < 3)[..., None, None], T_st, self.swing_pose(side, k, np.maximum(t, t_to)))
         return T, label, label < 3
 
     def hip_ceiling(self, hips, ankles, knee=KNEE_MIN_FLEXION_RAD) -> np.ndarray:
@@ -634,35 +756,173 @@ class _Plan:
         with np.errstate(invalid="ignore"):
             return d[..., 2] + np.sqrt(np.where(horiz2 < reach * reach, reach * reach - horiz2, np.nan))
 
+    def _step_heights(self, j, t):
+        """Candidate heights of {B} (metres) in step j (...) at local time t (...) since its heel strike, for
+        the step's leading leg (its heel struck at j/2) and the other leg (its next heel strike at (j+1)/2):
 
-def _lower_envelope(g: np.ndarray, half_width: int, periodic: bool) -> np.ndarray:
-    """A smooth curve below ``g`` (F,): erosion (sliding minimum over +-2w samples), then two box averages
-    of +-w samples each. Every output sample is an average of minima over windows that contain it, so
-    out <= g exactly; the result is C1 between samples at the scale of w."""
-    w = max(int(half_width), 1)
-    n = len(g)
-    if periodic:
-        pad = np.concatenate([g[-2 * w:] if 2 * w <= n else np.resize(g, 2 * w), g,
-                              g[:2 * w] if 2 * w <= n else np.resize(g, 2 * w)])
-    else:
-        pad = np.concatenate([np.full(2 * w, np.inf), g, np.full(2 * w, np.inf)])
-    e = np.lib.stride_tricks.sliding_window_view(pad, 4 * w + 1).min(axis=-1)  # (n,)
-    for _ in range(2):
-        if periodic:
-            ep = np.concatenate([e[-w:] if w <= n else np.resize(e, w), e, e[:w] if w <= n else np.resize(e, w)])
-            c = np.concatenate([[0.0], np.cumsum(ep)])
-            e = (c[2 * w + 1:] - c[:-2 * w - 1]) / (2 * w + 1)
-        else:
-            c = np.concatenate([[0.0], np.cumsum(e)])
-            i = np.arange(n)
-            lo, hi = np.maximum(i - w, 0), np.minimum(i + w + 1, n)
-            e = (c[hi] - c[lo]) / (hi - lo)
-    return e
+        - ``land``: the leading leg reaches its stance foot (heel strike roll, then flat) with the knee of
+          ``stance_knee`` (loading response);
+        - ``trail``: the leading leg, heel up in its push-off, has the knee of ``push_off_knee`` and the ankle
+          dorsiflexion PUSH_OFF_DORSIFLEXION_RAD (sagittal two-link construction from the rolling foot; the
+          foot pitch is solved so the hip is where the body plan puts it);
+        - ``next``: the other leg reaches its heel-strike foot pose with KNEE_MIN_FLEXION_RAD.
+        NaN where out of reach.
+        """
+        phi = 0.5 * j + t
+        T_B, qb, psi_b = self.body(phi, level=True)
+        even = np.mod(j, 2.0) == 0.0
+        L1, L2 = self.model.thigh, self.model.shank
+        fwd_b = np.stack([np.cos(psi_b), np.sin(psi_b)], -1)
+        land, trail, nxt, cap, rv_lead = (np.zeros(np.shape(phi)) for _ in range(5))
+        for side, is_lead in (("right", even), ("left", ~even)):
+            off = 0.0 if side == "right" else 0.5
+            hip = (T_B @ self.model.leg_base(side, qb))[..., :3, 3]
+            k = np.floor(0.5 * j) + np.where(is_lead, 0.0, np.where(even, 0.0, 1.0))
+            ankle = self._ankle_of(self._base_pose(side, k, np.where(is_lead, t, 0.0)))
+            rv, t_to, t_ho, _ = self.cycle_params(side, k)
+            c_land = self.hip_ceiling(hip, ankle, np.where(is_lead, stance_knee(t, rv), KNEE_MIN_FLEXION_RAD))
+            land = np.where(is_lead, c_land, land)
+            rv_lead = np.where(is_lead, rv, rv_lead)
+            nxt = np.where(is_lead, nxt, c_land)
+            # push-off construction of the leading leg (where it is used: after LOADING_END)
+            sel = is_lead & (t >= LOADING_END)
+            if np.any(sel):
+                ks, ts = k[sel], t[sel]
+                contact, psi = self.footprint(side, ks)
+                u2 = np.clip((ts - t_ho[sel]) / (t_to[sel] - t_ho[sel]), 0.0, 1.0)
+                _, heading = self.path.pose_at(self.s_of_phi(ks + off + ts))
+                yaw = psi + _pivot(u2) * wrap_angle(heading - psi)
+                knee = push_off_knee(ts, t_ho[sel], t_to[sel])
+                fb = fwd_b[sel]
+                goal = np.sum(hip[sel][..., :2] * fb, -1)
+
+                def hip_of(pitch):
+                    a = self._rolled_ankle(contact, psi, yaw, pitch)
+                    lean = PUSH_OFF_DORSIFLEXION_RAD + pitch
+                    f = np.sum(a[..., :2] * fb, -1) + L2 * np.sin(lean) + L1 * np.sin(lean - knee)
+                    return f, a[..., 2] + L2 * np.cos(lean) + L1 * np.cos(lean - knee)
+
+                lo = np.zeros(np.shape(ts))
+                hi = np.full(np.shape(ts), PUSH_OFF_PITCH_MAX_RAD)
+                for _ in range(BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    ahead = hip_of(mid)[0] > goal
+                    lo, hi = np.where(ahead, lo, mid), np.where(ahead, mid, hi)
+                trail[sel] = hip_of(0.5 * (lo + hi))[1] - hip[sel][..., 2]
+            # the other leg, in its push-off after this step's heel strike: the highest height at which it
+            # keeps its knee target with the foot at PUSH_OFF_PITCH_CAP_RAD
+            k_o = np.floor(0.5 * j) - np.where(even, 1.0, 0.0)
+            t_o = t + 0.5
+            rv_o, t_to_o, t_ho_o, _ = self.cycle_params(side, k_o)
+            contact_o, psi_o = self.footprint(side, k_o)
+            u_o = np.clip((t_o - t_ho_o) / (t_to_o - t_ho_o), 0.0, 1.0)
+            _, heading_o = self.path.pose_at(self.s_of_phi(k_o + off + t_o))
+            yaw_o = psi_o + _pivot(u_o) * wrap_angle(heading_o - psi_o)
+            d = 1e-4
+
+            def cap_at(tt):
+                a_o = self._rolled_ankle(contact_o, psi_o, yaw_o, np.full(np.shape(tt), PUSH_OFF_PITCH_CAP_RAD))
+                T_o, q_o, _ = self.body(k_o + off + tt, level=True)
+                h_o = (T_o @ self.model.leg_base(side, q_o))[..., :3, 3]
+                with np.errstate(invalid="ignore"):
+                    c = self.hip_ceiling(h_o, a_o, push_off_knee(tt, t_ho_o, t_to_o))
+                return np.where(np.isnan(c), np.inf, c)
+
+            # after toe off the cap continues C1 and rises quadratically
+            c_in = cap_at(np.minimum(t_o, t_to_o))
+            c_end = cap_at(t_to_o - d)
+            dt_o = np.maximum(t_o - t_to_o, 0.0)
+            with np.errstate(invalid="ignore"):
+                c_o = c_in + (c_in - c_end) / d * dt_o + CAP_GROWTH * dt_o * dt_o
+            c_o = np.where(np.isnan(c_o), np.inf, c_o)
+            cap = np.where(is_lead, cap, c_o)
+        return land, trail, nxt, rv_lead, cap
+
+    def height(self, phi) -> np.ndarray:
+        """Height of {B} (metres) at global phases phi (...), planned from the stance legs (``_step_heights``).
+
+        Step j (phi in [j/2, (j+1)/2), local time t = phi - j/2) is led by the leg whose heel struck at j/2.
+        Until LOADING_END the height is ``land`` (the leading leg's loading response); it then blends into
+        ``trail`` (that leg's heel rise with a set knee and dorsiflexion, keeping the body up in terminal
+        stance) and, from BRIDGE_START, into ``next``, which it equals with its slope at the next heel
+        strike. The blends are C2 smootherstep weights, so the height is C1 across heel strikes and the
+        landing knee is KNEE_MIN_FLEXION_RAD at heel strike.
+        """
+        phi = np.asarray(phi, dtype=np.float64)
+        j = np.floor(2.0 * phi)
+        t = phi - 0.5 * j
+        land, trail, nxt, rv, cap = self._step_heights(j, t)
+
+        def step(a, b):
+            u = np.clip((t - a) / (b - a), 0.0, 1.0)
+            u = np.where(np.isfinite(u), u, 0.0)
+            return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+
+        t_bridge = BRIDGE_START - BRIDGE_START_SLOPE * np.clip(rv - 1.5, 0.0, None)
+        s1 = step(LOADING_END, TRAIL_START)
+        with np.errstate(invalid="ignore"):
+            h = np.where(s1 > 0, land + s1 * (trail - land), land)
+        late = t > t_bridge
+        if np.any(late):
+            # cubic Hermite bridge from the terminal-stance height (value and slope at t_bridge) to the next
+            # leading leg's heel-strike height (value and slope at t = 1/2)
+            ju, inv = np.unique(j[late], return_inverse=True)
+            tb = np.zeros(len(ju))
+            np.put(tb, inv.reshape(-1), t_bridge[late])
+            d = 1e-4
+            tt = np.stack([tb - d, tb, tb + d, 0.5 - d + 0 * tb, 0.5 + 0 * tb, 0.5 + d + 0 * tb], -1)
+            la, tr, nx, _, _ = self._step_heights(ju[:, None] + 0 * tt, tt)
+            u1 = np.clip((tt[:, :3] - LOADING_END) / (TRAIL_START - LOADING_END), 0.0, 1.0)
+            w1 = u1 ** 3 * (10.0 - 15.0 * u1 + 6.0 * u1 * u1)
+            y0s = la[:, :3] + w1 * (tr[:, :3] - la[:, :3])
+            L = 0.5 - tb
+            y0, m0 = y0s[:, 1], (y0s[:, 2] - y0s[:, 0]) / (2 * d) * L
+            y1, m1 = nx[:, 4], (nx[:, 4] - nx[:, 3]) / d * L
+            inv = inv.reshape(-1)
+            y0, m0, y1, m1, L, tb = y0[inv], m0[inv], y1[inv], m1[inv], L[inv], tb[inv]
+            u = (t[late] - tb) / L
+            h[late] = ((2 * u ** 3 - 3 * u * u + 1) * y0 + (u ** 3 - 2 * u * u + u) * m0
+                       + (-2 * u ** 3 + 3 * u * u) * y1 + (u ** 3 - u * u) * m1)
+        # C1 soft minimum with the trailing leg's cap: exactly h where the cap is CAP_SMOOTH_M above it
+        with np.errstate(invalid="ignore"):
+            x = np.clip((h - cap) / CAP_SMOOTH_M, -1.0, None)
+        drop = CAP_SMOOTH_M * np.where(x >= 1.0, x, 0.25 * (x + 1.0) ** 2)
+        h = h - CAP_MAX_DROP_M * np.tanh(drop / CAP_MAX_DROP_M)
+        if np.any(np.isnan(h)):
+            raise ValueError("speed is too high for this model or path: a stance foot is out of the leg's "
+                             "reach")
+        return h
 
 
 # ---------------------------------------------------------------------------------------------------------
 # walk
 # ---------------------------------------------------------------------------------------------------------
+def _grid_interpolant(x0: float, per_unit: int, values: np.ndarray, periodic: bool):
+    """C1 cubic Hermite interpolant of ``values`` on the uniform grid x0 + i / per_unit (slopes by central
+    differences); periodic with period len(values) / per_unit, else clamped to the end values outside."""
+    v = np.asarray(values, dtype=np.float64)
+    n = len(v)
+    if periodic:
+        m = 0.5 * (np.roll(v, -1) - np.roll(v, 1))
+    else:
+        m = np.gradient(v)
+
+    def f(x):
+        p = (np.asarray(x, dtype=np.float64) - x0) * per_unit
+        if periodic:
+            p = np.mod(p, n)
+        else:
+            p = np.clip(p, 0.0, n - 1.0)
+        i = np.minimum(np.floor(p).astype(np.int64), n - 1 if periodic else n - 2)
+        u = p - i
+        i1 = (i + 1) % n
+        u2, u3 = u * u, u * u * u
+        return ((2 * u3 - 3 * u2 + 1) * v[i] + (u3 - 2 * u2 + u) * m[i] + (-2 * u3 + 3 * u2) * v[i1]
+                + (u3 - u2) * m[i1])
+
+    return f
+
+
 def _head_joints(R_back_W: np.ndarray, psi: np.ndarray) -> np.ndarray:
     """Head (yaw, pitch, roll) with Rz Ry Rx = R_back^T Rz(psi): the head level, looking along the path."""
     M = np.swapaxes(R_back_W, -1, -2) @ _rot_z3(psi)
@@ -749,38 +1009,21 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
     q0 = model.standing_joints()
     R6_rest = model.right_arm.fk(q0["right_arm"])[:3, :3]
     arcs = arm_arcs(model.right_arm)
+    # The height of {B} on a fixed phase grid (independent of the sampling; periodic for uniform straight
+    # walking), interpolated C1 (cubic Hermite, central-difference slopes) to any phase.
     n_grid = HEIGHT_GRID_PER_CYCLE
-    w = int(np.ceil(ENVELOPE_HALF_WIDTH * n_grid))
-
-    def ceiling(phi_):
-        # The legs' reach ceiling of {B}'s height, its minimum over each frame's neighbourhood (+-1/2 frame,
-        # oversampled) so the height interpolated between frames stays reachable too.
-        fine = phi_[:, None] + np.linspace(-0.5, 0.5, CEILING_OVERSAMPLING) / n_grid
-        T_B, qb, _ = plan.body(fine)
-        T_B[..., 2, 3] = 0.0
-        out = []
-        for side in ("right", "left"):
-            T_st, stance, knee = plan.stance_frames(side, fine)
-            c = plan.hip_ceiling((T_B @ model.leg_base(side, qb))[..., :3, 3], plan._ankle_of(T_st), knee)
-            if np.any(np.isnan(c[stance])):
-                raise ValueError("speed is too high for this model or path: a stance foot is out of the "
-                                 "leg's reach")
-            out.append(np.where(stance, c, np.inf))
-        return np.minimum(*out).min(axis=-1)
-
-    # The height of {B} on a fixed phase grid (independent of the sampling), interpolated to the frames.
     if uniform_straight:
-        grid = np.arange(n_grid) / n_grid
-        env = _lower_envelope(ceiling(grid), w, periodic=True)
-        xp, fp = np.concatenate([grid, [1.0]]), np.concatenate([env, env[:1]])
-        plan.height_fn = lambda p: np.interp(np.mod(p, 1.0), xp, fp)
+        # the two steps of a cycle mirror each other: plan the first and repeat it
+        half = plan.height(np.arange(n_grid // 2) / n_grid)
+        plan.height_fn = _grid_interpolant(0.0, n_grid, np.concatenate([half, half]), periodic=True)
         phi_c = np.arange(n_cyc) / n_cyc
         T_B_c, qb_c, psi_c = plan.body(phi_c)
+        height = plan.height_fn(phi)
     else:
-        grid = np.arange(int(np.ceil(phi[-1] * n_grid)) + 1) / n_grid
-        env = _lower_envelope(ceiling(grid), w, periodic=False)
-        plan.height_fn = lambda p: np.interp(p, grid, env)
-    height = plan.height_fn(phi)
+        g0 = -1.0
+        grid = g0 + np.arange(int(np.ceil((phi[-1] + 2.5) * n_grid)) + 1) / n_grid
+        plan.height_fn = _grid_interpolant(g0, n_grid, plan.height(grid), periodic=False)
+        height = plan.height_fn(phi)
 
     if symmetric:
         # Uniform straight walking is periodic up to a translation by one stride per cycle: solve the right

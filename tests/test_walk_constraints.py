@@ -101,17 +101,68 @@ def test_flat_stance_foot_does_not_slide(name):
 
 @pytest.mark.parametrize("name", WALKS)
 def test_no_branch_flips_joint_rates_and_accelerations_bounded(name):
-    """Joint change per frame, across steps and at corners, stays below 25 rad/s and the finite-difference
-    acceleration below 3000 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). The largest
-    values occur in the knee at heel strike (see the report); elsewhere the motion is much smoother. The
+    """Joint change per frame, across steps and at corners, stays below 15 rad/s and the finite-difference
+    acceleration below 1300 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). Measured (SPS = 40,
+    all joints): largest rate 14.4 rad/s (right_turn_150_17; 13.0 at 1.8 m/s, 8.4 at 1.3 m/s straight) and
+    largest acceleration 1125 rad/s^2 (right_turn_150_17; 404 at 1.3 m/s straight), both in the knees. The
     joint values themselves are continuous: differences are taken raw, so a 2 pi wrap would fail."""
     _, m = get(name)
     dt = np.diff(m.times)
     for key in walker.JOINT_GROUPS:
         dq = np.diff(m.joints[key], axis=0) / dt[:, None]
         acc = np.diff(dq, axis=0) / dt[1:, None]
-        assert np.abs(dq).max() < 25.0, key
-        assert np.abs(acc).max() < 3000.0, key
+        assert np.abs(dq).max() < 15.0, key
+        assert np.abs(acc).max() < 1300.0, key
+
+
+def _knee_deg(m, side):
+    """Knee flexion of a leg in degrees (flexion positive for both legs)."""
+    return np.rad2deg((-1.0 if side == "right" else 1.0) * m.joints[f"{side}_leg"][:, 3])
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_knee_near_extension_at_every_heel_strike(name):
+    """gait.md §2.3: the knee is 0-5 deg at initial contact; we accept 3-10 deg (measured: 5.0 on every heel
+    strike of every walk)."""
+    _, m = get(name)
+    for side in ("right", "left"):
+        p = m.phase[side]
+        hs = np.where((p[1:] == 0) & (p[:-1] == 3))[0] + 1
+        assert len(hs) >= 2
+        k = _knee_deg(m, side)[hs]
+        assert np.all((k >= 3.0) & (k <= 10.0)), k
+
+
+@pytest.mark.parametrize("name", ["straight_175_13", "straight_195_08", "curve_160_11"])
+def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name):
+    """gait.md §2.3 (norm: ~5 deg in terminal stance, ~40 at toe off, 60-70 peak in early swing, one rise):
+    from heel off (phase 2) to the swing's knee peak the knee never falls more than 1 deg below its running
+    maximum (the old planner bent it to ~60 deg at the other heel strike, straightened it to ~44 at toe off
+    and flexed it again: a double hump of ~19 deg). Measured: <= 0.7 deg."""
+    _, m = get(name)
+    n = 0
+    for side in ("right", "left"):
+        p = m.phase[side]
+        k = _knee_deg(m, side)
+        for a, b in _runs(p == 2):
+            sw = [r for r in _runs(p == 3) if r[0] == b]
+            if a == 0 or not sw or sw[0][1] >= m.n_frames:
+                continue
+            seg = k[a:sw[0][1]]
+            seg = seg[:int(np.argmax(seg)) + 1]
+            assert np.max(np.maximum.accumulate(seg) - seg) <= 1.0
+            n += 1
+    assert n >= 3
+
+
+def test_knee_rate_within_human_range_at_usual_speed():
+    """Human knees peak at ~6-8 rad/s in walking; the planner's straight walk at 1.3 m/s, 1.75 m stays within
+    9 rad/s in both knees (measured 8.4; the old planner: 14.2 around heel strike)."""
+    _, m = get("straight_175_13")
+    dt = np.diff(m.times)
+    for side in ("right", "left"):
+        rate = np.abs(np.diff(np.deg2rad(_knee_deg(m, side))) / dt)
+        assert rate.max() <= 9.0, side
 
 
 def _heel_strikes(m):

@@ -14,16 +14,23 @@ The gait is planned in Cartesian space (Sections 1, 4.2) and the limbs follow by
    is a roll of {B}; the body joints are waist yaw = pelvic torsion, waist pitch = tilt (forward lean) and
    back yaw = thorax torsion - pelvic torsion (the thorax counter-rotates); the head cancels the trunk's
    rotations and looks along the path.
-4. Feet: footprints hip_width apart, the flat foot's ankle under the hip's mean track at t = 0.25. Stance
-   phases (Section 4.1): heel strike -> foot flat rolls the foot ellipsoid without slip from toe-up to flat;
-   foot flat is fixed on the floor; heel off -> toe off rolls it onto its tip (to 70 deg), pivoting towards
-   the path's heading on curves. Swing: the planar forward kinematics of Boulic's hip and knee curves from
-   the hip, corrected at the ends so angles and rates join the stance poses, Boulic's ankle curve for the
-   foot pitch, and a smooth lift where the foot would come closer to the floor than its clearance.
+4. Feet: footprints hip_width apart, the flat foot's ankle under the hip's mean track at t = 0.2 (later at
+   long strides). Stance phases (Section 4.1): heel strike -> foot flat rolls the foot ellipsoid without
+   slip from toe-up to flat; foot flat is fixed on the floor; heel off -> toe off rolls it onto its tip,
+   its pitch solved (bisection) so that the knee follows a smooth monotone target (``push_off_knee``, ~36 deg
+   at toe off) with the ankle within its dorsiflexion limit, pivoting towards the path's heading on curves.
+   Swing: the planar forward kinematics of Boulic's hip and knee curves from the hip, corrected at the ends
+   so angles and rates join the stance poses, Boulic's ankle curve for the foot pitch, and a smooth lift
+   where the foot would come closer to the floor than its clearance.
 5. Height of {B}: *not* Boulic's vertical law (its 0.03 rv m excursion leaves this model's stance knees bent
-   30-40 deg), but the largest smooth height at which every stance leg reaches its foot with the knee flexed
-   as ``stance_knee`` (8 deg at heel strike and mid-stance, a loading bump, more at push-off), i.e. as high
-   as the legs allow, like Boulic's nearly straight stance knee (``meta["pelvis_height_min_m"]``, ``_max_m``).
+   30-40 deg) but planned from the stance legs, step by step (``_Plan.height``): the leading leg reaches
+   its foot with the knee of ``stance_knee`` (5 deg at heel strike, a loading-response bump), then its heel
+   rise keeps the body up in terminal stance, and a C1 bridge meets the next leg's heel strike with the
+   slope its loading response needs; the landing knee thus starts at 5 deg without a jump in rate, and at
+   the usual speed the trailing knee rises monotonically from heel off to its swing peak (no double hump,
+   tests/test_walk_constraints.py). On long strides a soft cap lowers
+   the body in double support where the trailing leg, on its toe, could not keep its knee target
+   (``meta["pelvis_height_min_m"]``, ``_max_m``).
 6. Legs: ``chain.ik_nearest`` of the dual-elbow chains on the foot poses; arms: of the elbow chains on the
    hand arcs of Figure 10 (``walker.arms``). In uniform straight walking only the right limbs are solved,
    over one cycle; the left ones are their half-cycle shift through ``mirror_joints`` (Sections 3.2, 3.3)
@@ -51,8 +58,7 @@ from .path import Path
 __all__ = [
     "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "speed_range", "cycle_laws", "pelvis_translation",
     "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "push_off_knee",
-    "lowest_point_z",
-    "walk",
+    "lowest_point_z", "walk",
 ]
 
 #: The four leg phases of Section 4.1, in label order 0..3.
@@ -70,45 +76,62 @@ KNEE_MIN_FLEXION_RAD = np.deg2rad(5.0)
 #: Normalised time of foot flat (end of phase 0): Boulic's ankle control point at 8 % (gait.md §2.2).
 T_FOOT_FLAT = 0.08
 
-#: Phase at which the flat stance foot's ankle lies below the hip's mean track (places the footprints).
+#: Phase at which the flat stance foot's ankle lies below the hip's mean track (places the footprints), and
+#: its growth per unit rv above rv = 1.5 (``_t_over_ankle``). Early enough that the landing leg is not too
+#: steep at heel strike (the pelvis would have to drop before it), later at long strides so the trailing
+#: foot keeps its reach at toe off.
 T_OVER_ANKLE = 0.2
 T_OVER_ANKLE_SLOPE = 0.025
-PIVOT_END = 1.0
-PIVOT_GAIN = 0.75
-HEIGHT_GRID_PER_CYCLE = 400
-BISECTIONS = 20
 
 #: Leading stance knee (``stance_knee``): a sin^2 loading-response bump of this height over [0, LOADING_END]
-#: (peak 17 deg at 15 %, norms 15-20 deg at 12-15 %, gait.md §2.3). After LOADING_END the height of {B}
-#: blends towards the next leading leg.
+#: (peak 17 deg at 15 %, norms 15-20 deg at 12-15 %, gait.md §2.3), larger above rv = 1.3.
 LOADING_KNEE_RAD = np.deg2rad(12.0)
 LOADING_END = 0.3
 
+#: Height of {B} in a step (``_Plan.height``, local time since the leading heel strike): the leading leg's
+#: loading response until LOADING_END, blended (smootherstep) into its heel-rise construction by TRAIL_START
+#: (knee ``push_off_knee``, ankle dorsiflexion PUSH_OFF_DORSIFLEXION_RAD: the heel rise keeps the body up in
+#: terminal stance), and from BRIDGE_START a cubic Hermite bridge into the next leg's heel strike.
 TRAIL_START = 0.38
 PUSH_OFF_DORSIFLEXION_RAD = np.deg2rad(12.0)
 BRIDGE_START = 0.44
-BRIDGE_START_SLOPE = 0.0
 
-#: Trailing (push-off) knee target at toe off (norm ~40 deg, gait.md §2.3), reached by a u^2 rise from the
-#: heel-off time of ``cycle_params``; the foot's pitch about its toe is chosen so the knee follows it.
+#: Trailing (push-off) knee target at toe off (norm ~40 deg, gait.md §2.3), reached by a concave rise of
+#: order PUSH_OFF_KNEE_POWER from the heel-off time of ``cycle_params``; the stance foot's pitch about its
+#: rolling toe is solved so that the knee follows it (``_Plan._stance``).
 KNEE_TOE_OFF_RAD = np.deg2rad(36.0)
-
 PUSH_OFF_KNEE_POWER = 2.0
 
 #: Width of the smooth maximum between the flat foot's knee and the push-off target: the heel rises where the
 #: target comes within this of the flat foot's knee.
 PUSH_OFF_SMOOTH_RAD = np.deg2rad(2.0)
 
-#: Largest ankle dorsiflexion (radians) the planner gives a flat or push-off foot (AAOS limit 20 deg).
+#: Largest ankle dorsiflexion (radians) the planner gives a flat or push-off foot (AAOS limit 20 deg): the heel
+#: rises at the latest there.
 PUSH_OFF_DORSIFLEXION_MAX_RAD = np.deg2rad(17.0)
 
+#: Largest push-off foot pitch (heel up, radians): the ellipsoid foot nearly on its tip.
+PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
+
+#: Double support after a heel strike: where the trailing leg, at the pitch PUSH_OFF_PITCH_CAP_RAD, could keep
+#: its knee target only with the body lower (long strides), the height is lowered towards that cap by a C1
+#: soft minimum (width CAP_SMOOTH_M) of at most CAP_MAX_DROP_M (the landing knee flexes more); after toe off
+#: the cap rises by CAP_GROWTH (metres per cycle^2) so the release is smooth.
 PUSH_OFF_PITCH_CAP_RAD = np.deg2rad(78.0)
 CAP_SMOOTH_M = 0.03
 CAP_GROWTH = 40.0
 CAP_MAX_DROP_M = 0.04
 
-#: Largest push-off foot pitch (heel up, radians): the ellipsoid foot on its tip.
-PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
+#: Push-off turn of the stance foot towards the path's heading on curves (``_pivot``): the share of the
+#: heading change made (less than all of it, so the foot on its toe does not roll out of the ankle's
+#: eversion limit) and the push-off progress by which it is made.
+PIVOT_GAIN = 0.75
+PIVOT_END = 1.0
+
+#: Phase grid (samples per cycle) on which the height of {B} is planned (then C1-interpolated), and the
+#: bisection steps of the foot-pitch solves.
+HEIGHT_GRID_PER_CYCLE = 400
+BISECTIONS = 20
 
 #: Largest toe-up foot pitch at heel strike, radians.
 HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
@@ -321,9 +344,10 @@ def stance_knee(t, rv=1.3) -> np.ndarray:
 
 def push_off_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
     """Knee flexion target (radians) of the trailing stance leg: 2 PUSH_OFF_SMOOTH_RAD below
-    KNEE_MIN_FLEXION_RAD until ``t_heel_off``, then a u^2 rise to KNEE_TOE_OFF_RAD at ``t_toe_off`` (a
-    monotone rise into the swing's flexion, gait.md §2.3: ~40 deg at toe off). Where it exceeds the knee of
-    the flat foot, the heel rises so that the knee follows it."""
+    KNEE_MIN_FLEXION_RAD until ``t_heel_off``, then a concave rise 1 - (1 - u)^PUSH_OFF_KNEE_POWER, u = (t -
+    t_heel_off) / (t_toe_off - t_heel_off), to KNEE_TOE_OFF_RAD at ``t_toe_off``, held after (a monotone
+    rise into the swing's flexion, gait.md §2.3: ~40 deg at toe off). Where it exceeds the knee of the flat
+    foot, the heel rises so that the knee follows it. t, t_heel_off, t_toe_off: normalised cycle time."""
     t = np.asarray(t, dtype=np.float64)
     k0 = KNEE_MIN_FLEXION_RAD - 2.0 * PUSH_OFF_SMOOTH_RAD
     u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, None)
@@ -765,15 +789,18 @@ class _Plan:
         - ``trail``: the leading leg, heel up in its push-off, has the knee of ``push_off_knee`` and the ankle
           dorsiflexion PUSH_OFF_DORSIFLEXION_RAD (sagittal two-link construction from the rolling foot; the
           foot pitch is solved so the hip is where the body plan puts it);
-        - ``next``: the other leg reaches its heel-strike foot pose with KNEE_MIN_FLEXION_RAD.
-        NaN where out of reach.
+        - ``next``: the other leg reaches its heel-strike foot pose with KNEE_MIN_FLEXION_RAD;
+        - ``cap``: the other leg, in its push-off after this step's heel strike, reaches its foot at the pitch
+          PUSH_OFF_PITCH_CAP_RAD with its knee target (continued C1 and rising by CAP_GROWTH after its toe
+          off; +inf where out of reach).
+        NaN where out of reach (land, trail, next).
         """
         phi = 0.5 * j + t
         T_B, qb, psi_b = self.body(phi, level=True)
         even = np.mod(j, 2.0) == 0.0
         L1, L2 = self.model.thigh, self.model.shank
         fwd_b = np.stack([np.cos(psi_b), np.sin(psi_b)], -1)
-        land, trail, nxt, cap, rv_lead = (np.zeros(np.shape(phi)) for _ in range(5))
+        land, trail, nxt, cap = (np.zeros(np.shape(phi)) for _ in range(4))
         for side, is_lead in (("right", even), ("left", ~even)):
             off = 0.0 if side == "right" else 0.5
             hip = (T_B @ self.model.leg_base(side, qb))[..., :3, 3]
@@ -782,7 +809,6 @@ class _Plan:
             rv, t_to, t_ho, _ = self.cycle_params(side, k)
             c_land = self.hip_ceiling(hip, ankle, np.where(is_lead, stance_knee(t, rv), KNEE_MIN_FLEXION_RAD))
             land = np.where(is_lead, c_land, land)
-            rv_lead = np.where(is_lead, rv, rv_lead)
             nxt = np.where(is_lead, nxt, c_land)
             # push-off construction of the leading leg (where it is used: after LOADING_END)
             sel = is_lead & (t >= LOADING_END)
@@ -836,42 +862,41 @@ class _Plan:
                 c_o = c_in + (c_in - c_end) / d * dt_o + CAP_GROWTH * dt_o * dt_o
             c_o = np.where(np.isnan(c_o), np.inf, c_o)
             cap = np.where(is_lead, cap, c_o)
-        return land, trail, nxt, rv_lead, cap
+        return land, trail, nxt, cap
 
     def height(self, phi) -> np.ndarray:
         """Height of {B} (metres) at global phases phi (...), planned from the stance legs (``_step_heights``).
 
         Step j (phi in [j/2, (j+1)/2), local time t = phi - j/2) is led by the leg whose heel struck at j/2.
-        Until LOADING_END the height is ``land`` (the leading leg's loading response); it then blends into
-        ``trail`` (that leg's heel rise with a set knee and dorsiflexion, keeping the body up in terminal
-        stance) and, from BRIDGE_START, into ``next``, which it equals with its slope at the next heel
-        strike. The blends are C2 smootherstep weights, so the height is C1 across heel strikes and the
-        landing knee is KNEE_MIN_FLEXION_RAD at heel strike.
+        Until LOADING_END the height is ``land`` (the leading leg's loading response); it then blends
+        (smootherstep) into ``trail`` (that leg's heel rise with a set knee and dorsiflexion, keeping the body
+        up in terminal stance); from BRIDGE_START a cubic Hermite bridge joins it, value and slope, to
+        ``next`` at the next heel strike. So the height is C1, also across heel strikes, and the landing knee
+        is KNEE_MIN_FLEXION_RAD at heel strike. Finally the soft cap of the trailing leg in double support
+        (``cap``, PUSH_OFF_PITCH_CAP_RAD) lowers it by at most CAP_MAX_DROP_M. Raises ValueError where a
+        stance foot is out of reach.
         """
         phi = np.asarray(phi, dtype=np.float64)
         j = np.floor(2.0 * phi)
         t = phi - 0.5 * j
-        land, trail, nxt, rv, cap = self._step_heights(j, t)
+        land, trail, nxt, cap = self._step_heights(j, t)
 
         def step(a, b):
             u = np.clip((t - a) / (b - a), 0.0, 1.0)
-            u = np.where(np.isfinite(u), u, 0.0)
             return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
 
-        t_bridge = BRIDGE_START - BRIDGE_START_SLOPE * np.clip(rv - 1.5, 0.0, None)
         s1 = step(LOADING_END, TRAIL_START)
         with np.errstate(invalid="ignore"):
             h = np.where(s1 > 0, land + s1 * (trail - land), land)
-        late = t > t_bridge
+        late = t > BRIDGE_START
         if np.any(late):
-            # cubic Hermite bridge from the terminal-stance height (value and slope at t_bridge) to the next
+            # cubic Hermite bridge from the terminal-stance height (value and slope at BRIDGE_START) to the next
             # leading leg's heel-strike height (value and slope at t = 1/2)
             ju, inv = np.unique(j[late], return_inverse=True)
-            tb = np.zeros(len(ju))
-            np.put(tb, inv.reshape(-1), t_bridge[late])
+            tb = np.full(len(ju), BRIDGE_START)
             d = 1e-4
             tt = np.stack([tb - d, tb, tb + d, 0.5 - d + 0 * tb, 0.5 + 0 * tb, 0.5 + d + 0 * tb], -1)
-            la, tr, nx, _, _ = self._step_heights(ju[:, None] + 0 * tt, tt)
+            la, tr, nx, _ = self._step_heights(ju[:, None] + 0 * tt, tt)
             u1 = np.clip((tt[:, :3] - LOADING_END) / (TRAIL_START - LOADING_END), 0.0, 1.0)
             w1 = u1 ** 3 * (10.0 - 15.0 * u1 + 6.0 * u1 * u1)
             y0s = la[:, :3] + w1 * (tr[:, :3] - la[:, :3])

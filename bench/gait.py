@@ -10,7 +10,12 @@ poses, vectorised over frames. Goal: >= 100,000 frames/s on the 2-core machine, 
   ``HumanModel.segment_poses`` over all frames;
 - a turning walk of the same length (a polyline, solved directly).
 
-Usage: ``python bench/gait.py [--json] [--repeats 7] [--steps 100] [--sps 50]``.
+With ``--smoothness`` it prints instead, for the walks of tests/test_walk_constraints.py (same statures,
+speeds, paths and 40 samples per step), the largest knee rate of each leg (rad/s), the largest joint rate
+and finite-difference acceleration over all joints (rad/s, rad/s^2) and the knee flexion at heel strike
+(degrees), all measured on the returned Motion.
+
+Usage: ``python bench/gait.py [--json] [--repeats 7] [--steps 100] [--sps 50] [--smoothness]``.
 """
 
 from __future__ import annotations
@@ -40,13 +45,62 @@ def median_time(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
+_ARC = np.linspace(0.0, 1.6, 17)
+#: The walks of tests/test_walk_constraints.py: (stature m, speed m/s, steps, path).
+SMOOTHNESS_WALKS = {
+    "straight_175_13": (1.75, 1.3, 6, None),
+    "straight_150_18": (1.50, 1.8, 6, None),
+    "straight_195_08": (1.95, 0.8, 6, None),
+    "corners_175_13": (1.75, 1.3, 10, walker.Path([[0, 0], [3, 0], [5, 2], [5, 6]], 1.3)),
+    "right_turn_150_17": (1.50, 1.7, 8, walker.Path([[0, 0], [3, 0], [5, -2]], 1.7)),
+    "curve_160_11": (1.60, 1.1, 10, walker.Path(np.c_[3 * np.sin(_ARC), 3 - 3 * np.cos(_ARC)], 1.1)),
+    "speed_change_185": (1.85, 1.0, 12, walker.Path([[0, 0], [4, 0], [9, 0]], [1.0, 1.6], transition_m=2.0)),
+}
+
+
+def smoothness(sps: int = 40) -> list[dict]:
+    """Knee and joint rates / accelerations of the SMOOTHNESS_WALKS (see the module docstring)."""
+    rows = []
+    for name, (height, speed, steps, path) in SMOOTHNESS_WALKS.items():
+        m = walker.walk(walker.HumanModel(height), speed, steps, sps, path=path)
+        dt = np.diff(m.times)
+        row = {"walk": name}
+        rate, acc = 0.0, 0.0
+        for key in walker.JOINT_GROUPS:
+            dq = np.diff(m.joints[key], axis=0) / dt[:, None]
+            rate = max(rate, float(np.abs(dq).max()))
+            acc = max(acc, float(np.abs(np.diff(dq, axis=0) / dt[1:, None]).max()))
+        hs = []
+        for side, sign in (("right", -1.0), ("left", 1.0)):
+            knee = sign * m.joints[f"{side}_leg"][:, 3]
+            row[f"{side}_knee_rate"] = float(np.abs(np.diff(knee) / dt).max())
+            p = m.phase[side]
+            hs += list(np.rad2deg(knee[np.where((p[1:] == 0) & (p[:-1] == 3))[0] + 1]))
+        row.update(max_rate=rate, max_acc=acc, knee_hs_min=float(min(hs)), knee_hs_max=float(max(hs)))
+        rows.append(row)
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--sps", type=int, default=50, help="samples per step")
+    ap.add_argument("--smoothness", action="store_true", help="print knee/joint rates of the test walks")
     args = ap.parse_args(argv)
+    if args.smoothness:
+        rows = smoothness()
+        if args.json:
+            print(json.dumps(rows, indent=2))
+            return 0
+        print(f"{'walk (SPS 40)':20s} {'R knee':>8s} {'L knee':>8s} {'max rate':>9s} {'max acc':>9s} "
+              f"{'knee at HS':>12s}")
+        print(f"{'':20s} {'rad/s':>8s} {'rad/s':>8s} {'rad/s':>9s} {'rad/s^2':>9s} {'deg':>12s}")
+        for r in rows:
+            print(f"{r['walk']:20s} {r['right_knee_rate']:8.2f} {r['left_knee_rate']:8.2f} {r['max_rate']:9.2f} "
+                  f"{r['max_acc']:9.0f} {r['knee_hs_min']:5.1f}-{r['knee_hs_max']:5.1f}")
+        return 0
 
     model = walker.HumanModel(1.75)
     speed = 1.3

@@ -101,18 +101,19 @@ def test_flat_stance_foot_does_not_slide(name):
 
 @pytest.mark.parametrize("name", WALKS)
 def test_no_branch_flips_joint_rates_and_accelerations_bounded(name):
-    """Joint change per frame, across steps and at corners, stays below 15 rad/s and the finite-difference
-    acceleration below 1300 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). Measured (SPS = 40,
-    all joints): largest rate 14.4 rad/s (right_turn_150_17; 13.0 at 1.8 m/s, 8.4 at 1.3 m/s straight) and
-    largest acceleration 1125 rad/s^2 (right_turn_150_17; 404 at 1.3 m/s straight), both in the knees. The
-    joint values themselves are continuous: differences are taken raw, so a 2 pi wrap would fail."""
+    """Joint change per frame, across steps and at corners, stays below 13.5 rad/s and the finite-difference
+    acceleration below 850 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). Measured (SPS = 40,
+    all joints; ``python bench/gait.py --smoothness``): largest rate 12.9 rad/s (right_turn_150_17; 12.8 at
+    1.8 m/s, 8.7 at 1.3 m/s straight) and largest acceleration 772 rad/s^2 (straight_150_18; 373 at 1.3 m/s
+    straight), all in the knees. The joint values themselves are continuous: differences are taken raw, so
+    a 2 pi wrap would fail."""
     _, m = get(name)
     dt = np.diff(m.times)
     for key in walker.JOINT_GROUPS:
         dq = np.diff(m.joints[key], axis=0) / dt[:, None]
         acc = np.diff(dq, axis=0) / dt[1:, None]
-        assert np.abs(dq).max() < 15.0, key
-        assert np.abs(acc).max() < 1300.0, key
+        assert np.abs(dq).max() < 13.5, key
+        assert np.abs(acc).max() < 850.0, key
 
 
 def _knee_deg(m, side):
@@ -157,7 +158,7 @@ def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name)
 
 def test_knee_rate_within_human_range_at_usual_speed():
     """Human knees peak at ~6-8 rad/s in walking; the planner's straight walk at 1.3 m/s, 1.75 m stays within
-    9 rad/s in both knees (measured 8.4; the old planner: 14.2 around heel strike)."""
+    9 rad/s in both knees (measured 8.7; the old planner: 14.2 around heel strike)."""
     _, m = get("straight_175_13")
     dt = np.diff(m.times)
     for side in ("right", "left"):

@@ -115,12 +115,12 @@ PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
 
 #: Double support after a heel strike: where the trailing leg, at the pitch PUSH_OFF_PITCH_CAP_RAD, could keep
 #: its knee target only with the body lower (long strides), the height is lowered towards that cap by a C1
-#: soft minimum (width CAP_SMOOTH_M) of at most CAP_MAX_DROP_M (the landing knee flexes more); after toe off
+#: soft minimum (width CAP_SMOOTH_M) by at most CAP_MAX_DROP_M (the landing knee flexes more); after toe off
 #: the cap rises by CAP_GROWTH (metres per cycle^2) so the release is smooth.
 PUSH_OFF_PITCH_CAP_RAD = np.deg2rad(78.0)
-CAP_SMOOTH_M = 0.03
+CAP_SMOOTH_M = 0.05
 CAP_GROWTH = 40.0
-CAP_MAX_DROP_M = 0.04
+CAP_MAX_DROP_M = 0.06
 
 #: Push-off turn of the stance foot towards the path's heading on curves (``_pivot``): the share of the
 #: heading change made (less than all of it, so the foot on its toe does not roll out of the ankle's
@@ -669,7 +669,10 @@ class _Plan:
         v = self._ankle_of(T_F2W) - hip
         c, s_ = np.cos(psi), np.sin(psi)
         loc = np.stack([c * v[..., 0] + s_ * v[..., 1], -s_ * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
-        return loc, self._planar_ik(loc[..., 0], loc[..., 2])
+        # the planar leg spans the 3-D hip-ankle distance (the swing keeps that distance when it adds the
+        # lateral offset), so its knee is the true knee
+        scale = np.linalg.norm(loc, axis=-1) / np.hypot(loc[..., 0], loc[..., 2])
+        return loc, self._planar_ik(loc[..., 0] * scale, loc[..., 2] * scale)
 
     def _planar_ik(self, fwd, up):
         L1, L2 = self.model.thigh, self.model.shank
@@ -800,7 +803,8 @@ class _Plan:
         even = np.mod(j, 2.0) == 0.0
         L1, L2 = self.model.thigh, self.model.shank
         fwd_b = np.stack([np.cos(psi_b), np.sin(psi_b)], -1)
-        land, trail, nxt, cap = (np.zeros(np.shape(phi)) for _ in range(4))
+        land, trail, nxt = (np.zeros(np.shape(phi)) for _ in range(3))
+        cap = np.full(np.shape(phi), np.inf)
         for side, is_lead in (("right", even), ("left", ~even)):
             off = 0.0 if side == "right" else 0.5
             hip = (T_B @ self.model.leg_base(side, qb))[..., :3, 3]
@@ -835,18 +839,18 @@ class _Plan:
                     ahead = hip_of(mid)[0] > goal
                     lo, hi = np.where(ahead, lo, mid), np.where(ahead, mid, hi)
                 trail[sel] = hip_of(0.5 * (lo + hi))[1] - hip[sel][..., 2]
-            # the other leg, in its push-off after this step's heel strike: the highest height at which it
-            # keeps its knee target with the foot at PUSH_OFF_PITCH_CAP_RAD
-            k_o = np.floor(0.5 * j) - np.where(even, 1.0, 0.0)
-            t_o = t + 0.5
-            rv_o, t_to_o, t_ho_o, _ = self.cycle_params(side, k_o)
+            # this leg in its push-off (its own stance cycle at phi, continued after toe off): the highest
+            # height at which it keeps its knee target with the foot at PUSH_OFF_PITCH_CAP_RAD
+            k_o = np.floor(phi - off)
+            t_o = phi - off - k_o
+            _, t_to_o, t_ho_o, _ = self.cycle_params(side, k_o)
             contact_o, psi_o = self.footprint(side, k_o)
-            u_o = np.clip((t_o - t_ho_o) / (t_to_o - t_ho_o), 0.0, 1.0)
-            _, heading_o = self.path.pose_at(self.s_of_phi(k_o + off + t_o))
-            yaw_o = psi_o + _pivot(u_o) * wrap_angle(heading_o - psi_o)
             d = 1e-4
 
             def cap_at(tt):
+                u_o = np.clip((tt - t_ho_o) / (t_to_o - t_ho_o), 0.0, 1.0)
+                _, heading_o = self.path.pose_at(self.s_of_phi(k_o + off + tt))
+                yaw_o = psi_o + _pivot(u_o) * wrap_angle(heading_o - psi_o)
                 a_o = self._rolled_ankle(contact_o, psi_o, yaw_o, np.full(np.shape(tt), PUSH_OFF_PITCH_CAP_RAD))
                 T_o, q_o, _ = self.body(k_o + off + tt, level=True)
                 h_o = (T_o @ self.model.leg_base(side, q_o))[..., :3, 3]
@@ -854,14 +858,14 @@ class _Plan:
                     c = self.hip_ceiling(h_o, a_o, push_off_knee(tt, t_ho_o, t_to_o))
                 return np.where(np.isnan(c), np.inf, c)
 
-            # after toe off the cap continues C1 and rises quadratically
+            # after toe off the cap continues C1 and rises quadratically; before mid-stance it does not apply
             c_in = cap_at(np.minimum(t_o, t_to_o))
             c_end = cap_at(t_to_o - d)
             dt_o = np.maximum(t_o - t_to_o, 0.0)
             with np.errstate(invalid="ignore"):
                 c_o = c_in + (c_in - c_end) / d * dt_o + CAP_GROWTH * dt_o * dt_o
-            c_o = np.where(np.isnan(c_o), np.inf, c_o)
-            cap = np.where(is_lead, cap, c_o)
+            c_o = np.where(np.isnan(c_o) | (t_o < LOADING_END), np.inf, c_o)
+            cap = np.minimum(cap, c_o)
         return land, trail, nxt, cap
 
     def height(self, phi) -> np.ndarray:

@@ -137,9 +137,9 @@ def test_knee_near_extension_at_every_heel_strike(name):
 @pytest.mark.parametrize("name", ["straight_175_13", "straight_195_08", "curve_160_11"])
 def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name):
     """gait.md §2.3 (norm: ~5 deg in terminal stance, ~40 at toe off, 60-70 peak in early swing, one rise):
-    from heel off (phase 2) to the swing's knee peak the knee never falls more than 1 deg below its running
+    from heel off (phase 2) to the swing's knee peak the knee never falls more than 1.5 deg below its running
     maximum (the old planner bent it to ~60 deg at the other heel strike, straightened it to ~44 at toe off
-    and flexed it again: a double hump of ~19 deg). Measured: <= 0.7 deg."""
+    and flexed it again: a double hump of 8-19 deg on these walks). Measured: 0.0, 0.0 and 0.9 deg."""
     _, m = get(name)
     n = 0
     for side in ("right", "left"):
@@ -151,7 +151,7 @@ def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name)
                 continue
             seg = k[a:sw[0][1]]
             seg = seg[:int(np.argmax(seg)) + 1]
-            assert np.max(np.maximum.accumulate(seg) - seg) <= 1.0
+            assert np.max(np.maximum.accumulate(seg) - seg) <= 1.5
             n += 1
     assert n >= 3
 

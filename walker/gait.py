@@ -95,6 +95,9 @@ LOADING_END = 0.3
 TRAIL_START = 0.38
 PUSH_OFF_DORSIFLEXION_RAD = np.deg2rad(12.0)
 BRIDGE_START = 0.44
+#: The heel-rise construction only raises the height (C1 smooth maximum of this width, metres): where the
+#: hip is not yet far enough ahead for it, the flat foot's height stays.
+TRAIL_SMOOTH_M = 0.01
 
 #: Trailing (push-off) knee target at toe off (norm ~40 deg, gait.md §2.3), reached by a concave rise of
 #: order PUSH_OFF_KNEE_POWER from the heel-off time of ``cycle_params``; the stance foot's pitch about its
@@ -891,7 +894,7 @@ class _Plan:
 
         s1 = step(LOADING_END, TRAIL_START)
         with np.errstate(invalid="ignore"):
-            h = np.where(s1 > 0, land + s1 * (trail - land), land)
+            h = np.where(s1 > 0, land + s1 * _soft_plus(trail - land, TRAIL_SMOOTH_M), land)
         late = t > BRIDGE_START
         if np.any(late):
             # cubic Hermite bridge from the terminal-stance height (value and slope at BRIDGE_START) to the next
@@ -903,7 +906,7 @@ class _Plan:
             la, tr, nx, _ = self._step_heights(ju[:, None] + 0 * tt, tt)
             u1 = np.clip((tt[:, :3] - LOADING_END) / (TRAIL_START - LOADING_END), 0.0, 1.0)
             w1 = u1 ** 3 * (10.0 - 15.0 * u1 + 6.0 * u1 * u1)
-            y0s = la[:, :3] + w1 * (tr[:, :3] - la[:, :3])
+            y0s = la[:, :3] + w1 * _soft_plus(tr[:, :3] - la[:, :3], TRAIL_SMOOTH_M)
             L = 0.5 - tb
             y0, m0 = y0s[:, 1], (y0s[:, 2] - y0s[:, 0]) / (2 * d) * L
             y1, m1 = nx[:, 4], (nx[:, 4] - nx[:, 3]) / d * L
@@ -926,6 +929,11 @@ class _Plan:
 # ---------------------------------------------------------------------------------------------------------
 # walk
 # ---------------------------------------------------------------------------------------------------------
+def _soft_plus(x, w):
+    """C1 smooth max(x, 0): 0 below -w, x above w, (x + w)^2 / (4 w) between."""
+    return np.where(x >= w, x, np.where(x > -w, (x + w) ** 2 / (4.0 * w), 0.0))
+
+
 def _grid_interpolant(x0: float, per_unit: int, values: np.ndarray, periodic: bool):
     """C1 cubic Hermite interpolant of ``values`` on the uniform grid x0 + i / per_unit (slopes by central
     differences); periodic with period len(values) / per_unit, else clamped to the end values outside."""

@@ -597,10 +597,12 @@ class _Plan:
         """Foot pose T_F2W (..., 4, 4) during stance k at t in [0, toe-off] (phases 0-2) and the push-off
         mask (...) (phase 2: heel up).
 
-        Heel down as ``_base_pose`` until the knee of the flat foot (under the planned hip) comes within
-        PUSH_OFF_SMOOTH_RAD of ``push_off_knee``; from then on the knee is their smooth maximum and the foot
-        pitch about its rolling toe is solved for it (bisection on the hip-ankle distance, which falls as the
-        heel rises): the trailing knee follows its target instead of a fixed pitch profile.
+        From LOADING_END on, the knee goal is the smooth maximum (width PUSH_OFF_SMOOTH_RAD) of the flat
+        foot's knee under the planned hip and ``push_off_knee``; the foot pitch about its rolling toe is the
+        smallest (bisection, at most PUSH_OFF_PITCH_MAX_RAD) at which the knee reaches that goal and the
+        ankle's sagittal dorsiflexion is within PUSH_OFF_DORSIFLEXION_MAX_RAD. Where that pitch is 0 the heel
+        stays down (``_base_pose``). So the trailing knee follows its smooth target instead of a fixed pitch
+        profile. On curves the foot pivots on its toe towards the path's heading (``_pivot``).
         """
         k = np.asarray(k, dtype=np.float64)
         t = np.asarray(t, dtype=np.float64)
@@ -622,7 +624,6 @@ class _Plan:
         x = (push_off_knee(tp, t_ho[push], t_to[push]) - k_flat) / PUSH_OFF_SMOOTH_RAD
         knee = k_flat + PUSH_OFF_SMOOTH_RAD * np.where(x >= 1.0, x, np.where(x > -1.0, 0.25 * (x + 1.0) ** 2, 0.0))
         d_goal = np.sqrt(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(knee))
-        # On a curve the foot pivots on its toe during push-off, turning towards the path's heading.
         u2 = np.clip((tp - t_ho[push]) / (t_to[push] - t_ho[push]), 0.0, 1.0)
         _, heading = self.path.pose_at(self.s_of_phi(kp + off + tp))
         yaw = psi + _pivot(u2) * wrap_angle(heading - psi)

@@ -119,11 +119,14 @@ PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
 #: Double support after a heel strike: where the trailing leg, at the pitch PUSH_OFF_PITCH_CAP_RAD, could keep
 #: its knee target only with the body lower (long strides), the height is lowered towards that cap by a C1
 #: soft minimum (width CAP_SMOOTH_M) by at most CAP_MAX_DROP_M (the landing knee flexes more); after toe off
-#: the cap rises by CAP_GROWTH (metres per cycle^2) so the release is smooth.
+#: the cap rises by CAP_GROWTH (metres per cycle^2) so the release is smooth. The drop is weighted by a
+#: smoothstep in the trailing cycle's rv over CAP_RV (none at slow speed, where the landing knee keeps its
+#: loading-response norm; all of it on long strides).
 PUSH_OFF_PITCH_CAP_RAD = np.deg2rad(78.0)
 CAP_SMOOTH_M = 0.05
 CAP_GROWTH = 40.0
 CAP_MAX_DROP_M = 0.06
+CAP_RV = (1.0, 2.0)
 
 #: Push-off turn of the stance foot towards the path's heading on curves (``_pivot``): the share of the
 #: heading change made (less than all of it, so the foot on its toe does not roll out of the ankle's
@@ -809,6 +812,7 @@ class _Plan:
         fwd_b = np.stack([np.cos(psi_b), np.sin(psi_b)], -1)
         land, trail, nxt = (np.zeros(np.shape(phi)) for _ in range(3))
         cap = np.full(np.shape(phi), np.inf)
+        cap_w = np.zeros(np.shape(phi))
         for side, is_lead in (("right", even), ("left", ~even)):
             off = 0.0 if side == "right" else 0.5
             hip = (T_B @ self.model.leg_base(side, qb))[..., :3, 3]
@@ -847,7 +851,7 @@ class _Plan:
             # height at which it keeps its knee target with the foot at PUSH_OFF_PITCH_CAP_RAD
             k_o = np.floor(phi - off)
             t_o = phi - off - k_o
-            _, t_to_o, t_ho_o, _ = self.cycle_params(side, k_o)
+            rv_o, t_to_o, t_ho_o, _ = self.cycle_params(side, k_o)
             contact_o, psi_o = self.footprint(side, k_o)
             d = 1e-4
 
@@ -869,8 +873,10 @@ class _Plan:
             with np.errstate(invalid="ignore"):
                 c_o = c_in + (c_in - c_end) / d * dt_o + CAP_GROWTH * dt_o * dt_o
             c_o = np.where(np.isnan(c_o) | (t_o < LOADING_END), np.inf, c_o)
+            u_w = np.clip((rv_o - CAP_RV[0]) / (CAP_RV[1] - CAP_RV[0]), 0.0, 1.0)
+            cap_w = np.where(c_o < cap, u_w * u_w * (3.0 - 2.0 * u_w), cap_w)
             cap = np.minimum(cap, c_o)
-        return land, trail, nxt, cap
+        return land, trail, nxt, cap, cap_w
 
     def height(self, phi) -> np.ndarray:
         """Height of {B} (metres) at global phases phi (...), planned from the stance legs (``_step_heights``).
@@ -887,7 +893,7 @@ class _Plan:
         phi = np.asarray(phi, dtype=np.float64)
         j = np.floor(2.0 * phi)
         t = phi - 0.5 * j
-        land, trail, nxt, cap = self._step_heights(j, t)
+        land, trail, nxt, cap, cap_w = self._step_heights(j, t)
 
         def step(a, b):
             u = np.clip((t - a) / (b - a), 0.0, 1.0)
@@ -904,7 +910,7 @@ class _Plan:
             tb = np.full(len(ju), BRIDGE_START)
             d = 1e-4
             tt = np.stack([tb - d, tb, tb + d, 0.5 - d + 0 * tb, 0.5 + 0 * tb, 0.5 + d + 0 * tb], -1)
-            la, tr, nx, _ = self._step_heights(ju[:, None] + 0 * tt, tt)
+            la, tr, nx, _, _ = self._step_heights(ju[:, None] + 0 * tt, tt)
             u1 = np.clip((tt[:, :3] - LOADING_END) / (TRAIL_START - LOADING_END), 0.0, 1.0)
             w1 = u1 ** 3 * (10.0 - 15.0 * u1 + 6.0 * u1 * u1)
             y0s = la[:, :3] + w1 * _soft_plus(tr[:, :3] - la[:, :3], TRAIL_SMOOTH_M)
@@ -920,7 +926,7 @@ class _Plan:
         with np.errstate(invalid="ignore"):
             x = np.clip((h - cap) / CAP_SMOOTH_M, -1.0, None)
         drop = CAP_SMOOTH_M * np.where(x >= 1.0, x, 0.25 * (x + 1.0) ** 2)
-        h = h - CAP_MAX_DROP_M * np.tanh(drop / CAP_MAX_DROP_M)
+        h = h - cap_w * CAP_MAX_DROP_M * np.tanh(drop / CAP_MAX_DROP_M)
         if np.any(np.isnan(h)):
             raise ValueError("speed is too high for this model or path: a stance foot is out of the leg's "
                              "reach")

@@ -127,6 +127,10 @@ CAP_SMOOTH_M = 0.05
 CAP_GROWTH = 40.0
 CAP_MAX_DROP_M = 0.06
 CAP_RV = (1.0, 2.0)
+#: Window (cycles before heel off, after toe off) where the cap is evaluated; outside it lies far above the
+#: body (checked: the heights are the same as with the cap everywhere).
+CAP_BEFORE_HEEL_OFF = 0.05
+CAP_AFTER_TOE_OFF = 0.2
 
 #: Push-off turn of the stance foot towards the path's heading on curves (``_pivot``): the share of the
 #: heading change made (less than all of it, so the foot on its toe does not roll out of the ankle's
@@ -135,9 +139,9 @@ PIVOT_GAIN = 0.75
 PIVOT_END = 1.0
 
 #: Phase grid (samples per cycle) on which the height of {B} is planned (then C1-interpolated), and the
-#: bisection steps of the foot-pitch solves.
+#: bisection steps of the foot-pitch solves (82 deg / 2^16: 0.001 deg).
 HEIGHT_GRID_PER_CYCLE = 400
-BISECTIONS = 20
+BISECTIONS = 16
 
 #: Largest toe-up foot pitch at heel strike, radians.
 HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
@@ -851,28 +855,37 @@ class _Plan:
             # height at which it keeps its knee target with the foot at PUSH_OFF_PITCH_CAP_RAD
             k_o = np.floor(phi - off)
             t_o = phi - off - k_o
-            rv_o, t_to_o, t_ho_o, _ = self.cycle_params(side, k_o)
-            contact_o, psi_o = self.footprint(side, k_o)
-            d = 1e-4
+            rv_o, to_o, ho_o, _ = self.cycle_params(side, k_o)
+            c_o = np.full(np.shape(phi), np.inf)
+            # the cap applies from heel off until shortly after toe off (then it is far above the body)
+            sel = (t_o >= np.maximum(LOADING_END, ho_o - CAP_BEFORE_HEEL_OFF)) & (t_o <= to_o + CAP_AFTER_TOE_OFF)
+            if np.any(sel):
+                d = 1e-4
 
-            def cap_at(tt):
-                u_o = np.clip((tt - t_ho_o) / (t_to_o - t_ho_o), 0.0, 1.0)
-                _, heading_o = self.path.pose_at(self.s_of_phi(k_o + off + tt))
-                yaw_o = psi_o + _pivot(u_o) * wrap_angle(heading_o - psi_o)
-                a_o = self._rolled_ankle(contact_o, psi_o, yaw_o, np.full(np.shape(tt), PUSH_OFF_PITCH_CAP_RAD))
-                T_o, q_o, _ = self.body(k_o + off + tt, level=True)
-                h_o = (T_o @ self.model.leg_base(side, q_o))[..., :3, 3]
+                def cap_at(kk, tt):
+                    _, t_to_c, t_ho_c, _ = self.cycle_params(side, kk)
+                    contact_c, psi_c = self.footprint(side, kk)
+                    u_c = np.clip((tt - t_ho_c) / (t_to_c - t_ho_c), 0.0, 1.0)
+                    _, heading_c = self.path.pose_at(self.s_of_phi(kk + off + tt))
+                    yaw_c = psi_c + _pivot(u_c) * wrap_angle(heading_c - psi_c)
+                    p_c = np.full(np.shape(tt), PUSH_OFF_PITCH_CAP_RAD)
+                    a_c = self._rolled_ankle(contact_c, psi_c, yaw_c, p_c)
+                    T_c, q_c, _ = self.body(kk + off + tt, level=True)
+                    h_c = (T_c @ self.model.leg_base(side, q_c))[..., :3, 3]
+                    with np.errstate(invalid="ignore"):
+                        c = self.hip_ceiling(h_c, a_c, push_off_knee(tt, t_ho_c, t_to_c))
+                    return np.where(np.isnan(c), np.inf, c)
+
+                # after toe off the cap continues C1 and rises quadratically
+                ks, ts = k_o[sel], t_o[sel]
+                t_to_s = self.cycle_params(side, ks)[1]
+                ku, inv = np.unique(ks, return_inverse=True)
+                c_in = cap_at(ks, np.minimum(ts, t_to_s))
+                c_end = cap_at(ku, self.cycle_params(side, ku)[1] - d)[inv.reshape(-1)]
+                dt_o = np.maximum(ts - t_to_s, 0.0)
                 with np.errstate(invalid="ignore"):
-                    c = self.hip_ceiling(h_o, a_o, push_off_knee(tt, t_ho_o, t_to_o))
-                return np.where(np.isnan(c), np.inf, c)
-
-            # after toe off the cap continues C1 and rises quadratically; before mid-stance it does not apply
-            c_in = cap_at(np.minimum(t_o, t_to_o))
-            c_end = cap_at(t_to_o - d)
-            dt_o = np.maximum(t_o - t_to_o, 0.0)
-            with np.errstate(invalid="ignore"):
-                c_o = c_in + (c_in - c_end) / d * dt_o + CAP_GROWTH * dt_o * dt_o
-            c_o = np.where(np.isnan(c_o) | (t_o < LOADING_END), np.inf, c_o)
+                    c_s = c_in + (c_in - c_end) / d * dt_o + CAP_GROWTH * dt_o * dt_o
+                c_o[sel] = np.where(np.isnan(c_s), np.inf, c_s)
             u_w = np.clip((rv_o - CAP_RV[0]) / (CAP_RV[1] - CAP_RV[0]), 0.0, 1.0)
             cap_w = np.where(c_o < cap, u_w * u_w * (3.0 - 2.0 * u_w), cap_w)
             cap = np.minimum(cap, c_o)

@@ -39,6 +39,17 @@ PARENTS: tuple[int, ...] = (
 JOINT_GROUPS: tuple[str, ...] = ("right_leg", "left_leg", "right_arm", "left_arm", "body", "head")
 
 
+def _rotation_check(R: np.ndarray) -> tuple[float, np.ndarray]:
+    """(max |R^T R - I|, det R) for rotations (..., 3, 3), from the columns' dot products (cheap on many)."""
+    m = np.ascontiguousarray(np.asarray(R, dtype=np.float64).reshape(-1, 9).T)  # rows: R00 R01 ... R22
+    x, y, z = m[0::3], m[1::3], m[2::3]  # the three columns, each (3, N)
+    err = max(float(np.abs(v).max()) for v in (
+        (x * x).sum(0) - 1.0, (y * y).sum(0) - 1.0, (z * z).sum(0) - 1.0,
+        (x * y).sum(0), (x * z).sum(0), (y * z).sum(0)))
+    det = z[0] * (x[1] * y[2] - x[2] * y[1]) + z[1] * (x[2] * y[0] - x[0] * y[2]) + z[2] * (x[0] * y[1] - x[1] * y[0])
+    return err, det
+
+
 @dataclass(frozen=True, eq=False)
 class Motion:
     """A sampled walking motion (a contract: rendering and export code read these fields).
@@ -82,10 +93,9 @@ class Motion:
             raise ValueError(f"rotations must have shape ({F}, {S}, 3, 3), got {self.rotations.shape}")
         if self.body.shape != (F, 4, 4):
             raise ValueError(f"body must have shape ({F}, 4, 4), got {self.body.shape}")
-        R = self.rotations
-        if R.size:
-            err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max()
-            if not err <= 1e-6 or np.any(np.linalg.det(R) <= 0):
+        if self.rotations.size:
+            err, det = _rotation_check(self.rotations)
+            if not err <= 1e-6 or np.any(det <= 0):
                 raise ValueError("rotations must be rotation matrices (orthonormal columns, det +1); "
                                  f"max |R^T R - I| = {err:.3g}")
         if not np.all(np.isfinite(self.centers)) or not np.all(self.semi_axes > 0):

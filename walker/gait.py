@@ -766,7 +766,10 @@ class _Plan:
         need = ankle[..., 2] - low + SWING_CLEARANCE_PER_M * self.model.height * np.sin(np.pi * u)
         a, b = ankle[..., 2], need
         smax = 0.5 * (a + b + np.sqrt((a - b) ** 2 + CLEARANCE_SMOOTH_M ** 2))
-        fade = 1.0 - (1.0 - np.sin(np.pi * u)) ** 4
+        # Zero slope at both ends (sin^2): the smooth maximum exceeds the ankle height by up to
+        # CLEARANCE_SMOOTH_M / 2 even where no lift is needed, and a fade with a slope there would make the
+        # foot land with a vertical speed (a jump in the joint rates at heel strike and toe off).
+        fade = 1.0 - (1.0 - np.sin(np.pi * u) ** 2) ** 8
         ankle = ankle.copy()
         ankle[..., 2] = a + fade * (smax - a)
         return _pose(R, ankle - np.einsum("...ij,...j->...i", R, self.ankle_F))

@@ -234,3 +234,10 @@ def test_turning_walk_solves_limbs_directly(model):
     # on the turn the left leg is not the mirrored, shifted right leg
     q_r, q_l = m.joints["right_leg"][:-10], m.joints["left_leg"][10:]
     assert np.abs(wrap_angle(model.right_leg.mirror_joints(q_r) - q_l)).max() > 1e-3
+
+
+def test_an_infeasible_zigzag_path_says_what_to_change():
+    """A 0.3 m zigzag needs turns no leg can make: a ValueError that names the remedy, not a traceback."""
+    zigzag = walker.Path(np.c_[np.arange(10) * 0.3, 0.2 * (np.arange(10) % 2)])
+    with pytest.raises(ValueError, match="not feasible.*corner_radius"):
+        walker.walk(walker.HumanModel(), 1.3, 10, path=zigzag)

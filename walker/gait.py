@@ -997,7 +997,9 @@ def _solve(chain, T, q0, what: str) -> np.ndarray:
     if not np.all(ok):
         i = int(np.argmin(ok))
         raise ValueError(f"speed/path not feasible for this model: no admissible {what} IK solution at "
-                         f"sample {i} (joint limits or reach)")
+                         f"sample {i} (joint limits or reach); turns tighter than about 1 m radius or speeds "
+                         "near the top of the range can need more than the joints allow: use a larger Path "
+                         "corner_radius, fewer sharp waypoints or a lower speed")
     return q
 
 

@@ -332,3 +332,18 @@ def test_any_speed_in_range_is_feasible_and_keeps_the_constraints(height, rv, tu
     low = lowest_z(m)
     assert low.min() >= -1e-3
     assert np.all(np.minimum(low[:, FOOT["right"]], low[:, FOOT["left"]]) <= 1e-3)
+
+
+def test_the_swing_foot_lands_without_vertical_speed():
+    """At heel strike the ankle's vertical speed is continuous: the swing's clearance lift fades with zero
+    slope (it used to leave the foot landing at -0.15 m/s and stopping dead, a jump in every leg joint rate).
+    Fine sampling (200 per step) so the one-frame difference resolves the jump."""
+    model = walker.HumanModel(1.75)
+    m = walker.walk(model, 1.3, 4, 200)
+    f = walker.SEGMENTS.index("right_foot")
+    ankle_z = m.centers[:, f, 2] + np.einsum("fj,j->f", m.rotations[:, f, 2, :], m.anchors[f])
+    vz = np.diff(ankle_z) / np.diff(m.times)
+    strikes = [i for i, side in _heel_strikes(m) if side == "right" and i < len(vz)]
+    assert strikes
+    for i in strikes:
+        assert abs(vz[i - 1] - vz[i]) < 0.02, (i, vz[i - 1], vz[i])

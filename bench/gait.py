@@ -33,6 +33,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import walker  # noqa: E402
+from walker.testing import CONSTRAINT_WALKS  # noqa: E402
 
 
 def median_time(fn, repeats: int) -> float:
@@ -45,17 +46,7 @@ def median_time(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
-_ARC = np.linspace(0.0, 1.6, 17)
-#: The walks of tests/test_walk_constraints.py: (stature m, speed m/s, steps, path).
-SMOOTHNESS_WALKS = {
-    "straight_175_13": (1.75, 1.3, 6, None),
-    "straight_150_18": (1.50, 1.8, 6, None),
-    "straight_195_08": (1.95, 0.8, 6, None),
-    "corners_175_13": (1.75, 1.3, 10, walker.Path([[0, 0], [3, 0], [5, 2], [5, 6]], 1.3)),
-    "right_turn_150_17": (1.50, 1.7, 8, walker.Path([[0, 0], [3, 0], [5, -2]], 1.7)),
-    "curve_160_11": (1.60, 1.1, 10, walker.Path(np.c_[3 * np.sin(_ARC), 3 - 3 * np.cos(_ARC)], 1.1)),
-    "speed_change_185": (1.85, 1.0, 12, walker.Path([[0, 0], [4, 0], [9, 0]], [1.0, 1.6], transition_m=2.0)),
-}
+SMOOTHNESS_WALKS = CONSTRAINT_WALKS
 
 
 def smoothness(sps: int = 40) -> list[dict]:

@@ -12,19 +12,10 @@ from hypothesis import strategies as st
 
 import walker
 from walker import gait
+from walker.testing import CONSTRAINT_WALKS
 
 SPS = 40
-_ARC = np.linspace(0.0, 1.6, 17)
-
-WALKS = {
-    "straight_175_13": (1.75, 1.3, 6, None),
-    "straight_150_18": (1.50, 1.8, 6, None),
-    "straight_195_08": (1.95, 0.8, 6, None),
-    "corners_175_13": (1.75, 1.3, 10, walker.Path([[0, 0], [3, 0], [5, 2], [5, 6]], 1.3)),
-    "right_turn_150_17": (1.50, 1.7, 8, walker.Path([[0, 0], [3, 0], [5, -2]], 1.7)),
-    "curve_160_11": (1.60, 1.1, 10, walker.Path(np.c_[3 * np.sin(_ARC), 3 - 3 * np.cos(_ARC)], 1.1)),
-    "speed_change_185": (1.85, 1.0, 12, walker.Path([[0, 0], [4, 0], [9, 0]], [1.0, 1.6], transition_m=2.0)),
-}
+WALKS = CONSTRAINT_WALKS
 USUAL_SPEED = ("straight_175_13", "corners_175_13")
 
 _cache = {}

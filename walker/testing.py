@@ -5,8 +5,24 @@ from __future__ import annotations
 import numpy as np
 
 from .dh import wrap_angle
+from .path import Path
 
-__all__ = ["assert_pose_equal", "assert_angles_equal"]
+__all__ = ["assert_pose_equal", "assert_angles_equal", "CONSTRAINT_WALKS"]
+
+_ARC = np.linspace(0.0, 1.6, 17)
+
+#: Walks on which the gait constraints are tested and its smoothness benchmarked (issue 3 §4):
+#: name -> (stature m, speed m/s, steps, path or None). 0.8-1.8 m/s, statures 1.5-1.95 m, straight,
+#: corners, a right turn, a curve of many short segments and a speed change.
+CONSTRAINT_WALKS = {
+    "straight_175_13": (1.75, 1.3, 6, None),
+    "straight_150_18": (1.50, 1.8, 6, None),
+    "straight_195_08": (1.95, 0.8, 6, None),
+    "corners_175_13": (1.75, 1.3, 10, Path([[0, 0], [3, 0], [5, 2], [5, 6]], 1.3)),
+    "right_turn_150_17": (1.50, 1.7, 8, Path([[0, 0], [3, 0], [5, -2]], 1.7)),
+    "curve_160_11": (1.60, 1.1, 10, Path(np.c_[3 * np.sin(_ARC), 3 - 3 * np.cos(_ARC)], 1.1)),
+    "speed_change_185": (1.85, 1.0, 12, Path([[0, 0], [4, 0], [9, 0]], [1.0, 1.6], transition_m=2.0)),
+}
 
 
 def assert_pose_equal(actual, desired, *, atol_m: float = 1e-9, atol_rad: float = 1e-9, err_msg: str = ""):

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._geometry import rot_y
+
 __all__ = ["ArmArcs", "arm_arcs", "hand_targets", "shoulder_swing"]
 
 #: Elbow flexion with the hand at the lowest point of the arcs (Boulic's minimum elbow flexion is
@@ -107,9 +109,6 @@ def hand_targets(arcs: ArmArcs, R6_rest: np.ndarray, t, rv) -> np.ndarray:
     T = np.zeros(shape + (4, 4))
     T[..., 0, 3] = centre_x - radius * np.cos(angle)  # x0 up
     T[..., 2, 3] = radius * np.sin(angle)  # z0 forward
-    c, s = np.cos(turn), np.sin(turn)
-    Ry = np.zeros(shape + (3, 3))
-    Ry[..., 0, 0], Ry[..., 0, 2], Ry[..., 1, 1], Ry[..., 2, 0], Ry[..., 2, 2] = c, s, 1.0, -s, c
-    T[..., :3, :3] = Ry @ np.asarray(R6_rest, dtype=np.float64)
+    T[..., :3, :3] = rot_y(turn) @ np.asarray(R6_rest, dtype=np.float64)
     T[..., 3, 3] = 1.0
     return T

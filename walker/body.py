@@ -31,6 +31,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ._geometry import mirror_frame, rot_x, rot_y, rot_z, translation
 from ._validation import check_range, check_shape
 from .dual_elbow import dual_elbow
 from .elbow import elbow
@@ -82,42 +83,6 @@ _TRUNK_CENTRE_HEIGHT = {"waist": 0.560, "chest": 0.680, "back": 0.790}
 
 def _deg(*values: float) -> np.ndarray:
     return np.deg2rad(np.asarray(values, dtype=np.float64))
-
-
-def _rot_z(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros(np.shape(a) + (4, 4))
-    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
-    out[..., 2, 2] = out[..., 3, 3] = 1.0
-    return out
-
-
-def _rot_y(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros(np.shape(a) + (4, 4))
-    out[..., 0, 0], out[..., 0, 2], out[..., 2, 0], out[..., 2, 2] = c, s, -s, c
-    out[..., 1, 1] = out[..., 3, 3] = 1.0
-    return out
-
-
-def _rot_x(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros(np.shape(a) + (4, 4))
-    out[..., 1, 1], out[..., 1, 2], out[..., 2, 1], out[..., 2, 2] = c, -s, s, c
-    out[..., 0, 0] = out[..., 3, 3] = 1.0
-    return out
-
-
-def _translation(x: float, y: float, z: float) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, 3] = (x, y, z)
-    return out
-
-
-def _mirror_frame(T: np.ndarray) -> np.ndarray:
-    """The mirror image of a frame through the x-z plane (S·T·S, S = diag(1, -1, 1, 1))."""
-    S = np.diag([1.0, -1.0, 1.0, 1.0])
-    return S @ T @ S
 
 
 @dataclass(frozen=True, init=False)
@@ -233,14 +198,14 @@ class HumanModel:
 
         # Fixed transforms on the links.
         lumbar = self.lumbar_height - self.hip_height
-        set_("_T_lumbar", _translation(0.0, 0.0, lumbar))
-        set_("_T_neck", _translation(0.0, 0.0, self.neck_height - self.lumbar_height))
+        set_("_T_lumbar", translation(0.0, 0.0, lumbar))
+        set_("_T_neck", translation(0.0, 0.0, self.neck_height - self.lumbar_height))
         R_A = np.eye(4)
         R_A[:3, :3] = [[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]  # x0 up, y0 right, z0 forward
-        T_hip_R = _translation(0.0, -self.hip_width / 2, 0.0)
-        T_sh_R = _translation(0.0, -self.shoulder_width / 2, self.shoulder_height - self.lumbar_height) @ R_A
-        set_("_T_hip", {"right": T_hip_R, "left": _mirror_frame(T_hip_R)})
-        set_("_T_shoulder", {"right": T_sh_R, "left": _mirror_frame(T_sh_R)})
+        T_hip_R = translation(0.0, -self.hip_width / 2, 0.0)
+        T_sh_R = translation(0.0, -self.shoulder_width / 2, self.shoulder_height - self.lumbar_height) @ R_A
+        set_("_T_hip", {"right": T_hip_R, "left": mirror_frame(T_hip_R)})
+        set_("_T_shoulder", {"right": T_sh_R, "left": mirror_frame(T_sh_R)})
 
         # {F} in the leg's DH frame 6: in the standing pose {F} is level and faces forward (axes of {L}).
         T6 = right_leg.fk(self._standing_leg())
@@ -300,12 +265,12 @@ class HumanModel:
     def waist_frame(self, q_body) -> np.ndarray:
         """(..., 4, 4) pose of the waist link in {B} for body joints ``q_body`` (..., 3), radians."""
         q = check_shape(q_body, (3,), "q_body")
-        return _rot_z(q[..., 0]) @ _rot_y(q[..., 1])
+        return rot_z(q[..., 0], homogeneous=True) @ rot_y(q[..., 1], homogeneous=True)
 
     def back_frame(self, q_body) -> np.ndarray:
         """(..., 4, 4) pose of the back link (lumbar joint) in {B} for ``q_body`` (..., 3), radians."""
         q = check_shape(q_body, (3,), "q_body")
-        return self.waist_frame(q) @ self._T_lumbar @ _rot_z(q[..., 2])
+        return self.waist_frame(q) @ self._T_lumbar @ rot_z(q[..., 2], homogeneous=True)
 
     def leg_base(self, side: str, q_body) -> np.ndarray:
         """(..., 4, 4) T_L2B: pose of the leg base {L^side} (hip joint centre) in {B}."""
@@ -322,7 +287,7 @@ class HumanModel:
     def head_frame(self, q_body, q_head) -> np.ndarray:
         """(..., 4, 4) pose of {H} in {B}: the head base turned by ``q_head`` = (yaw, pitch, roll), radians."""
         h = check_shape(q_head, (3,), "q_head")
-        return self.head_base(q_body) @ _rot_z(h[..., 0]) @ _rot_y(h[..., 1]) @ _rot_x(h[..., 2])
+        return self.head_base(q_body) @ rot_z(h[..., 0], homogeneous=True) @ rot_y(h[..., 1], homogeneous=True) @ rot_x(h[..., 2], homogeneous=True)
 
     # ------------------------------------------------------------------ poses
     def _standing_leg(self) -> np.ndarray:
@@ -342,7 +307,7 @@ class HumanModel:
 
     def standing_body(self) -> np.ndarray:
         """(4, 4) pose of {B} in {W} when standing at the origin facing +x."""
-        return _translation(0.0, 0.0, self.hip_height)
+        return translation(0.0, 0.0, self.hip_height)
 
     def segment_poses(self, joints: Mapping[str, np.ndarray], body) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics of the whole figure: ellipsoid centres and axes in {W}.
@@ -370,15 +335,15 @@ class HumanModel:
         index = {name: k for k, name in enumerate(SEGMENTS)}
 
         T_waist = T_B2W @ self.waist_frame(q_body)
-        T_back = T_waist @ self._T_lumbar @ _rot_z(q_body[..., 2])
+        T_back = T_waist @ self._T_lumbar @ rot_z(q_body[..., 2], homogeneous=True)
         h = check_shape(joints["head"], (3,), "joints['head']")
-        T_head = T_back @ self._T_neck @ _rot_z(h[..., 0]) @ _rot_y(h[..., 1]) @ _rot_x(h[..., 2])
+        T_head = T_back @ self._T_neck @ rot_z(h[..., 0], homogeneous=True) @ rot_y(h[..., 1], homogeneous=True) @ rot_x(h[..., 2], homogeneous=True)
         out[..., index["waist"], :, :] = _lift(T_waist, self._trunk_centre_z["waist"])
         out[..., index["chest"], :, :] = _lift(T_back, self._trunk_centre_z["chest"])
         out[..., index["back"], :, :] = _lift(T_back, self._trunk_centre_z["back"])
         out[..., index["head"], :, :] = _lift(T_head, self._head_centre_z)
 
-        foot_pose = self.foot_tool @ _translation(*self.foot_ellipsoid[0])
+        foot_pose = self.foot_tool @ translation(*self.foot_ellipsoid[0])
         for side in SIDES:
             q_leg = check_shape(joints[f"{side}_leg"], (6,), f"joints['{side}_leg']")
             chain = self.right_leg if side == "right" else self.left_leg

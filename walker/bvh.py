@@ -29,6 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ._geometry import axis_rotations
 from ._validation import check_range, check_shape
 from .motion import PARENTS, SEGMENTS, Motion, write_atomic
 
@@ -59,18 +60,6 @@ def _check_order(order: str, name: str = "euler_order") -> str:
     return up
 
 
-def _axis_rotations(angle: np.ndarray, axis: int) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    R = np.zeros(np.shape(angle) + (3, 3))
-    i, j = (axis + 1) % 3, (axis + 2) % 3
-    R[..., axis, axis] = 1.0
-    R[..., i, i] = c
-    R[..., j, j] = c
-    R[..., i, j] = -s
-    R[..., j, i] = s
-    return R
-
-
 def matrices_from_euler(angles_rad, order: str = "ZXY") -> np.ndarray:
     """Rotation matrices from intrinsic Euler angles, the BVH convention.
 
@@ -88,9 +77,9 @@ def matrices_from_euler(angles_rad, order: str = "ZXY") -> np.ndarray:
     """
     order = _check_order(order, "order")
     a = check_shape(angles_rad, (3,), "angles_rad")
-    R = _axis_rotations(a[..., 0], _AXIS_INDEX[order[0]])
+    R = axis_rotations(a[..., 0], _AXIS_INDEX[order[0]])
     for n in (1, 2):
-        R = R @ _axis_rotations(a[..., n], _AXIS_INDEX[order[n]])
+        R = R @ axis_rotations(a[..., n], _AXIS_INDEX[order[n]])
     return R
 
 
@@ -116,12 +105,12 @@ def euler_from_matrices(R, order: str = "ZXY") -> np.ndarray:
     # The last angle from the residual R_b(mid)^T R_a(first)^T R = R_c(last), not from its own two entries:
     # near the lock `first` is ill-conditioned, and this way its error is absorbed, so the angles still
     # reproduce R to rounding.
-    N = np.swapaxes(_axis_rotations(mid, b), -1, -2) @ np.swapaxes(_axis_rotations(first, a), -1, -2) @ R
+    N = np.swapaxes(axis_rotations(mid, b), -1, -2) @ np.swapaxes(axis_rotations(first, a), -1, -2) @ R
     last = np.arctan2(s * N[..., b, a], N[..., a, a])
     locked = np.hypot(R[..., a, a], R[..., a, b]) < _LOCK_EPS
     if np.any(locked):
         # With last = 0: R @ R_b(mid)^T = R_a(first).
-        M = R @ np.swapaxes(_axis_rotations(mid, b), -1, -2)
+        M = R @ np.swapaxes(axis_rotations(mid, b), -1, -2)
         first = np.where(locked, np.arctan2(s * M[..., c, b], M[..., b, b]), first)
         last = np.where(locked, 0.0, last)
     return np.stack([first, mid, last], axis=-1)

@@ -48,6 +48,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._curves import end_blend, grid_interpolant, pchip_periodic, pchip_rows, smooth_max, smooth_max0, smootherstep, smoothstep
+from ._geometry import inverse, lowest_point_z, mirror_frame, pose, rot_x, rot_y, rot_z
 from ._validation import check_int, check_range
 from .arms import arm_arcs, hand_targets
 from .body import HumanModel
@@ -58,7 +60,7 @@ from .path import Path
 __all__ = [
     "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "speed_range", "cycle_laws", "pelvis_translation",
     "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "push_off_knee",
-    "lowest_point_z", "walk",
+    "walk",
 ]
 
 #: The four leg phases of Section 4.1, in label order 0..3.
@@ -243,56 +245,6 @@ def _t_over_ankle(rv):
     return T_OVER_ANKLE + T_OVER_ANKLE_SLOPE * np.clip(np.asarray(rv, dtype=np.float64) - 1.5, 0.0, None)
 
 
-def pchip_periodic(x, y, t) -> np.ndarray:
-    """Periodic (period 1) shape-preserving cubic (Fritsch-Carlson PCHIP) through control points.
-
-    Parameters
-    ----------
-    x : (..., K) increasing abscissae spanning less than one period; y : (..., K) values; t : (...) where to
-        evaluate. Leading dimensions broadcast, so control points may vary per sample.
-
-    Returns
-    -------
-    (...) interpolated values. As in Boulic's implementations, the points are repeated at x - 1 and x + 1.
-    """
-    t = np.asarray(t, dtype=np.float64)
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    shape = np.broadcast_shapes(t.shape, x.shape[:-1], y.shape[:-1])
-    K = x.shape[-1]
-    xr = np.broadcast_to(x, shape + (K,)).reshape(-1, K)
-    yr = np.broadcast_to(y, shape + (K,)).reshape(-1, K)
-    rows = np.arange(xr.shape[0])
-    return _pchip_rows(xr, yr, np.broadcast_to(t, shape).reshape(-1), rows).reshape(shape)
-
-
-def _pchip_rows(x, y, t, rows) -> np.ndarray:
-    """PCHIP of ``pchip_periodic`` with U control sets x, y (U, K), sample i using set ``rows[i]``."""
-    xe = np.concatenate([x - 1.0, x, x + 1.0], axis=-1)
-    ye = np.concatenate([y, y, y], axis=-1)
-    h = np.diff(xe, axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):  # a point repeated at x and x - 1: zero width
-        delta = np.diff(ye, axis=-1) / h
-    d = np.zeros_like(ye)
-    h0, h1 = h[..., :-1], h[..., 1:]
-    d0, d1 = delta[..., :-1], delta[..., 1:]
-    w1, w2 = 2 * h1 + h0, h1 + 2 * h0
-    same = (d0 * d1) > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        harm = (w1 + w2) / (w1 / d0 + w2 / d1)
-    d[..., 1:-1] = np.where(same, harm, 0.0)
-    tt = np.mod(t, 1.0)
-    # Interval index in the extended table: the last abscissa <= t.
-    idx = np.clip(np.sum(xe[rows] <= tt[..., None], axis=-1) - 1, 0, xe.shape[-1] - 2)
-    xa, hh = xe[rows, idx], h[rows, idx]
-    ya, yb = ye[rows, idx], ye[rows, idx + 1]
-    da, db = d[rows, idx], d[rows, idx + 1]
-    s = (tt - xa) / hh
-    s2, s3 = s * s, s * s * s
-    return ((2 * s3 - 3 * s2 + 1) * ya + (s3 - 2 * s2 + s) * hh * da + (-2 * s3 + 3 * s2) * yb
-            + (s3 - s2) * hh * db)
-
-
 def _by_rv(t, rv, *extra):
     """Broadcast t, rv (and extra per-sample parameters) and group the samples by distinct parameter values:
     (shape, flat t, unique parameter rows (U, n), row index per sample)."""
@@ -313,7 +265,7 @@ def thorax_torsion(t, rv) -> np.ndarray:
     r = par[:, 0]
     x = np.broadcast_to([0.1, 0.4, 0.6, 0.9], (len(r), 4))
     y = np.stack([-4 / 3 * r, 1.5 * r, 4 / 3 * r, -1.5 * r], axis=-1)
-    return np.deg2rad(_pchip_rows(x, y, tt, rows)).reshape(shape)
+    return np.deg2rad(pchip_rows(x, y, tt, rows)).reshape(shape)
 
 
 def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
@@ -329,11 +281,11 @@ def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
     # In regime b the hip's first and last points coincide (x = -0.1 = 0.9 - 1); regime c separates them.
     # A tiny separation in regime b gives the limit of regime c, so the curve is continuous at rv = 1.3.
     uh = np.maximum(u, 1e-7)
-    hip = _pchip_rows(np.stack([-0.1 + 0.2 * uh, 0.5 * one, 0.9 * one], -1),
+    hip = pchip_rows(np.stack([-0.1 + 0.2 * uh, 0.5 * one, 0.9 * one], -1),
                       np.stack([25 + 5 * uh, -15 * one, 25 + 6 * uh], -1), tt, rows)
-    knee = _pchip_rows(np.stack([0.17 - 0.05 * u, 0.4 * one, 0.75 - 0.05 * u, 1 - 0.03 * u], -1),
+    knee = pchip_rows(np.stack([0.17 - 0.05 * u, 0.4 * one, 0.75 - 0.05 * u, 1 - 0.03 * u], -1),
                        np.stack([3 + 22 * u, 3 * one, 70 - 5 * u, 3 + 3 * u], -1), tt, rows)
-    ankle = _pchip_rows(np.stack([0 * one, 0.08 * one, 0.5 - 0.1 * u, sf, 0.85 * one], -1),
+    ankle = pchip_rows(np.stack([0 * one, 0.08 * one, 0.5 - 0.1 * u, sf, 0.85 * one], -1),
                         np.stack([-3 + 5 * u, -18 + 4 * u, 8 - 3 * u, -20 - 8 * u, -3 + 5 * u], -1), tt, rows)
     return np.deg2rad(np.stack([hip, knee, ankle], axis=-1)).reshape(shape + (3,))
 
@@ -368,64 +320,6 @@ def push_off_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------------------
 # small geometry helpers
 # ---------------------------------------------------------------------------------------------------------
-def _rot_z3(a):
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(np.shape(a) + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
-    return R
-
-
-def _rot_y3(a):
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(np.shape(a) + (3, 3))
-    R[..., 0, 0], R[..., 0, 2], R[..., 2, 0], R[..., 2, 2], R[..., 1, 1] = c, s, -s, c, 1.0
-    return R
-
-
-def _rot_x3(a):
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(np.shape(a) + (3, 3))
-    R[..., 1, 1], R[..., 1, 2], R[..., 2, 1], R[..., 2, 2], R[..., 0, 0] = c, -s, s, c, 1.0
-    return R
-
-
-def _pose(R, p):
-    T = np.zeros(np.broadcast_shapes(R.shape[:-2], p.shape[:-1]) + (4, 4))
-    T[..., :3, :3] = R
-    T[..., :3, 3] = p
-    T[..., 3, 3] = 1.0
-    return T
-
-
-def _inv(T):
-    R = np.swapaxes(T[..., :3, :3], -1, -2)
-    return _pose(R, -np.einsum("...ij,...j->...i", R, T[..., :3, 3]))
-
-
-def _end_blend(u, p0, p1, m0, m1):
-    """C1 correction on u in [0, 1] with end values p0, p1 and end derivatives m0, m1 (d/du).
-
-    p0 f(u) + p1 f(1 - u) + m0 g(u) - m1 g(1 - u) with f(u) = (1 - u)^n (1 + n u), g(u) = u (1 - u)^n,
-    n = ``BLEND_ORDER``: like a cubic Hermite blend, but each end's terms fade quickly along the swing, so a
-    large mismatch at one end does not bend the middle of the curve. Trailing dimensions of p, m broadcast.
-    """
-    u = u[..., None] if np.ndim(p0) > np.ndim(u) else u
-    n = BLEND_ORDER
-    f0 = (1 - u) ** n * (1 + n * u)
-    f1 = u ** n * (1 + n * (1 - u))
-    g0 = u * (1 - u) ** n
-    g1 = (1 - u) * u ** n
-    return p0 * f0 + p1 * f1 + m0 * g0 - m1 * g1
-
-
-def lowest_point_z(centres, rotations, semi_axes) -> np.ndarray:
-    """Height of the lowest point of ellipsoids: z_c - sqrt(sum_k (R_zk a_k)^2), metres.
-
-    ``centres`` (..., 3), ``rotations`` (..., 3, 3) (columns = local axes in {W}), ``semi_axes`` (..., 3).
-    """
-    return centres[..., 2] - np.sqrt(np.sum((rotations[..., 2, :] * semi_axes) ** 2, axis=-1))
-
-
 # ---------------------------------------------------------------------------------------------------------
 # the planner
 # ---------------------------------------------------------------------------------------------------------
@@ -512,9 +406,9 @@ class _Plan:
             p[..., 2] = 0.0
         else:
             p[..., 2] = tr[..., 2] if self.height_fn is None else self.height_fn(phi)
-        R = _rot_z3(psi) @ _rot_x3(rot[..., 2])
+        R = rot_z(psi) @ rot_x(rot[..., 2])
         q_body = np.stack([rot[..., 0], rot[..., 1], thorax_torsion(t, rv) - rot[..., 0]], axis=-1)
-        return _pose(R, p), q_body, psi
+        return pose(R, p), q_body, psi
 
     # -- foot rolling on its ellipsoid ---------------------------------------------------------------
     def _build_roll_table(self) -> None:
@@ -531,14 +425,14 @@ class _Plan:
         heading (the rolling direction); ``yaw`` (default psi) the foot's heading, turned about the contact.
         """
         a = self.a_F
-        R = _rot_z3(psi if yaw is None else yaw) @ _rot_y3(pitch)
+        R = rot_z(psi if yaw is None else yaw) @ rot_y(pitch)
         sp, cp = np.sin(pitch), np.cos(pitch)
         h = np.sqrt((a[0] * sp) ** 2 + (a[2] * cp) ** 2)
         e = np.stack([a[0] ** 2 * sp / h, 0 * sp, -(a[2] ** 2) * cp / h], -1)  # lowest point - centre, in {F}
         roll = np.interp(pitch, self._roll_p, self._roll_s)
         contact = contact_flat + roll[..., None] * np.stack([np.cos(psi), np.sin(psi), 0 * psi], -1)
         origin = contact - np.einsum("...ij,...j->...i", R, self.c_F + e)
-        return _pose(R, origin)
+        return pose(R, origin)
 
     # -- footprints and per-cycle parameters ---------------------------------------------------------
     def cycle_params(self, side, k):
@@ -579,14 +473,14 @@ class _Plan:
         contact[..., :2] = ankle - back * np.stack([np.cos(psi), np.sin(psi)], -1)
         return contact, psi
 
-    def _base_pose(self, side, k, t):
+    def _basepose(self, side, k, t):
         """Foot pose T_F2W of stance k at t (...) with the heel down: rolled from toe-up at heel strike to flat
         at T_FOOT_FLAT, flat after."""
         _, _, _, p_hs = self.cycle_params(side, k)
         contact, psi = self.footprint(side, k)
         t = np.asarray(t, dtype=np.float64)
         u0 = np.clip(1.0 - t / T_FOOT_FLAT, 0.0, 1.0)
-        return self._rolled(contact, psi, -p_hs * u0 * u0 * (3.0 - 2.0 * u0))
+        return self._rolled(contact, psi, smoothstep(u0, -p_hs))
 
     def _rolled_ankle(self, contact_flat, psi, yaw, pitch):
         """Ankle (..., 3) of the foot of ``_rolled`` (same arguments), without building the pose."""
@@ -615,7 +509,7 @@ class _Plan:
         t = np.asarray(t, dtype=np.float64)
         k, t = np.broadcast_arrays(k, t)
         _, t_to, t_ho, _ = self.cycle_params(side, k)
-        T = self._base_pose(side, k, t)
+        T = self._basepose(side, k, t)
         push = t >= LOADING_END
         if not np.any(push):
             return T, push
@@ -628,8 +522,7 @@ class _Plan:
         d_flat = np.linalg.norm(self._ankle_of(T[push]) - hip, axis=-1)
         c = (d_flat * d_flat - L1 * L1 - L2 * L2) / (2 * L1 * L2)
         k_flat = np.arccos(np.clip(c, -1.0, 1.0)) - np.sqrt(2.0 * np.maximum(c - 1.0, 0.0))
-        x = (push_off_knee(tp, t_ho[push], t_to[push]) - k_flat) / PUSH_OFF_SMOOTH_RAD
-        knee = k_flat + PUSH_OFF_SMOOTH_RAD * np.where(x >= 1.0, x, np.where(x > -1.0, 0.25 * (x + 1.0) ** 2, 0.0))
+        knee = k_flat + smooth_max0(push_off_knee(tp, t_ho[push], t_to[push]) - k_flat, PUSH_OFF_SMOOTH_RAD)
         d_goal = np.sqrt(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(knee))
         u2 = np.clip((tp - t_ho[push]) / (t_to[push] - t_ho[push]), 0.0, 1.0)
         _, heading = self.path.pose_at(self.s_of_phi(kp + off + tp))
@@ -659,7 +552,7 @@ class _Plan:
         mask[push] = up
         return T, mask
 
-    def stance_pose(self, side, k, t):
+    def stancepose(self, side, k, t):
         """Foot pose T_F2W during stance k at normalised time t in [0, toe-off] (phases 0-2), ``_stance``."""
         return self._stance(side, k, t)[0]
 
@@ -693,7 +586,7 @@ class _Plan:
         a_sh = np.arctan2(fwd - L1 * np.sin(a_th), -(up + L1 * np.cos(a_th)))
         return np.stack([a_th, a_th - a_sh], -1)
 
-    def swing_pose(self, side, k, t):
+    def swingpose(self, side, k, t):
         """Foot pose T_F2W during the swing from stance k to stance k + 1, t in [toe-off, 1].
 
         In the body heading frame, the ankle follows the planar FK of Boulic's hip and knee flexion curves
@@ -713,7 +606,7 @@ class _Plan:
         # stance ends (toe-off of stance k, heel strike of stance k + 1) and their rates d/du
         te = np.stack([t_to, t_to - eps, 1.0 + 0 * k, 1.0 + eps + 0 * k], -1)
         ke = np.stack([k, k, k + 1, k + 1], -1)
-        Te = self.stance_pose(side, ke, te - np.floor(te))
+        Te = self.stancepose(side, ke, te - np.floor(te))
         loc, ang = self._local(side, k[..., None] + 0 * te, te, Te)
         pitch_e = self._pitch_of(Te)
         d_du = dur[..., None] / eps
@@ -727,14 +620,14 @@ class _Plan:
         bo = sag[..., :2]
         db0 = (bo[..., 2, :] - bo[..., 1, :]) * d_du
         db1 = (bo[..., 4, :] - bo[..., 3, :]) * d_du
-        corr = _end_blend(u, g0 - bo[..., 1, :], g1 - bo[..., 4, :], dg0 - db0, dg1 - db1)
+        corr = end_blend(u, g0 - bo[..., 1, :], g1 - bo[..., 4, :], dg0 - db0, dg1 - db1, BLEND_ORDER)
         a_th = bo[..., 0, 0] + corr[..., 0]
         knee = bo[..., 0, 1] + corr[..., 1]
         a_sh = a_th - knee
         L1, L2 = self.model.thigh, self.model.shank
         fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
         up = -L1 * np.cos(a_th) - L2 * np.cos(a_sh)
-        lat = _end_blend(u, v0[..., 1], v1[..., 1], dv0[..., 1], dv1[..., 1])
+        lat = end_blend(u, v0[..., 1], v1[..., 1], dv0[..., 1], dv1[..., 1], BLEND_ORDER)
         # keep the hip-ankle distance of the planar leg when adding the lateral offset
         d_p = np.hypot(fwd, up)
         shrink = np.sqrt(np.maximum(d_p * d_p - lat * lat, 0.0)) / d_p
@@ -748,7 +641,8 @@ class _Plan:
         dr1 = -((dg1[..., 0] - dg1[..., 1]) + (ank[..., 4] - ank[..., 3]) * d_du[..., 0])
         dP0 = (pitch_e[..., 0] - pitch_e[..., 1]) * d_du[..., 0]
         dP1 = (pitch_e[..., 3] - pitch_e[..., 2]) * d_du[..., 0]
-        pitch = raw + _end_blend(u, pitch_e[..., 0] - raw0, pitch_e[..., 2] - raw1, dP0 - dr0, dP1 - dr1)
+        pitch = raw + end_blend(u, pitch_e[..., 0] - raw0, pitch_e[..., 2] - raw1, dP0 - dr0, dP1 - dr1,
+                               BLEND_ORDER)
         # back to the world
         off = 0.0 if side == "right" else 0.5
         T_B2W, q_body, psi = self.body(k + off + t_to + u * dur)
@@ -757,22 +651,22 @@ class _Plan:
         ankle = hip + np.stack([c * fwd - s_ * lat, s_ * fwd + c * lat, up], -1)
         psi0 = np.arctan2(Te[..., 0, 1, 0], Te[..., 0, 0, 0])
         psi1 = np.arctan2(Te[..., 2, 1, 0], Te[..., 2, 0, 0])
-        yaw = psi0 + wrap_angle(psi1 - psi0) * u * u * (3 - 2 * u)
-        R = _rot_z3(yaw) @ _rot_y3(pitch)
+        yaw = psi0 + smoothstep(u, wrap_angle(psi1 - psi0))
+        R = rot_z(yaw) @ rot_y(pitch)
         # Clearance: the foot's lowest point at least SWING_CLEARANCE_PER_M * H * sin(pi u) above the floor,
         # by a smooth maximum on the ankle height, faded out at the ends where the stance poses are kept.
         rel = np.einsum("...ij,...j->...i", R, self.c_F - self.ankle_F)
-        low = ankle[..., 2] + rel[..., 2] - np.sqrt(np.sum((R[..., 2, :] * self.a_F) ** 2, axis=-1))
+        low = lowest_point_z(ankle + rel, R, self.a_F)
         need = ankle[..., 2] - low + SWING_CLEARANCE_PER_M * self.model.height * np.sin(np.pi * u)
         a, b = ankle[..., 2], need
-        smax = 0.5 * (a + b + np.sqrt((a - b) ** 2 + CLEARANCE_SMOOTH_M ** 2))
+        smax = smooth_max(a, b, CLEARANCE_SMOOTH_M)
         # Zero slope at both ends (sin^2): the smooth maximum exceeds the ankle height by up to
         # CLEARANCE_SMOOTH_M / 2 even where no lift is needed, and a fade with a slope there would make the
         # foot land with a vertical speed (a jump in the joint rates at heel strike and toe off).
         fade = 1.0 - (1.0 - np.sin(np.pi * u) ** 2) ** 8
         ankle = ankle.copy()
         ankle[..., 2] = a + fade * (smax - a)
-        return _pose(R, ankle - np.einsum("...ij,...j->...i", R, self.ankle_F))
+        return pose(R, ankle - np.einsum("...ij,...j->...i", R, self.ankle_F))
 
     def foot(self, side, phi):
         """Foot poses T_F2W (..., 4, 4), phase labels (...) int and contact (...) bool at global phases."""
@@ -783,7 +677,7 @@ class _Plan:
         _, t_to, t_ho, _ = self.cycle_params(side, k)
         T_st, push = self._stance(side, k, np.minimum(t, t_to))
         label = np.where(t < T_FOOT_FLAT, 0, np.where(t >= t_to, 3, np.where(push, 2, 1)))
-        T = np.where((label < 3)[..., None, None], T_st, self.swing_pose(side, k, np.maximum(t, t_to)))
+        T = np.where((label < 3)[..., None, None], T_st, self.swingpose(side, k, np.maximum(t, t_to)))
         return T, label, label < 3
 
     def hip_ceiling(self, hips, ankles, knee=KNEE_MIN_FLEXION_RAD) -> np.ndarray:
@@ -824,7 +718,7 @@ class _Plan:
             off = 0.0 if side == "right" else 0.5
             hip = (T_B @ self.model.leg_base(side, qb))[..., :3, 3]
             k = np.floor(0.5 * j) + np.where(is_lead, 0.0, np.where(even, 0.0, 1.0))
-            ankle = self._ankle_of(self._base_pose(side, k, np.where(is_lead, t, 0.0)))
+            ankle = self._ankle_of(self._basepose(side, k, np.where(is_lead, t, 0.0)))
             rv, t_to, t_ho, _ = self.cycle_params(side, k)
             c_land = self.hip_ceiling(hip, ankle, np.where(is_lead, stance_knee(t, rv), KNEE_MIN_FLEXION_RAD))
             land = np.where(is_lead, c_land, land)
@@ -890,7 +784,7 @@ class _Plan:
                     c_s = c_in + (c_in - c_end) / d * dt_o + CAP_GROWTH * dt_o * dt_o
                 c_o[sel] = np.where(np.isnan(c_s), np.inf, c_s)
             u_w = np.clip((rv_o - CAP_RV[0]) / (CAP_RV[1] - CAP_RV[0]), 0.0, 1.0)
-            cap_w = np.where(c_o < cap, u_w * u_w * (3.0 - 2.0 * u_w), cap_w)
+            cap_w = np.where(c_o < cap, smoothstep(u_w), cap_w)
             cap = np.minimum(cap, c_o)
         return land, trail, nxt, cap, cap_w
 
@@ -911,13 +805,9 @@ class _Plan:
         t = phi - 0.5 * j
         land, trail, nxt, cap, cap_w = self._step_heights(j, t)
 
-        def step(a, b):
-            u = np.clip((t - a) / (b - a), 0.0, 1.0)
-            return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-
-        s1 = step(LOADING_END, TRAIL_START)
+        s1 = smootherstep((t - LOADING_END) / (TRAIL_START - LOADING_END))
         with np.errstate(invalid="ignore"):
-            h = np.where(s1 > 0, land + s1 * _soft_plus(trail - land, TRAIL_SMOOTH_M), land)
+            h = np.where(s1 > 0, land + s1 * smooth_max0(trail - land, TRAIL_SMOOTH_M), land)
         late = t > BRIDGE_START
         if np.any(late):
             # cubic Hermite bridge from the terminal-stance height (value and slope at BRIDGE_START) to the next
@@ -928,8 +818,8 @@ class _Plan:
             tt = np.stack([tb - d, tb, tb + d, 0.5 - d + 0 * tb, 0.5 + 0 * tb, 0.5 + d + 0 * tb], -1)
             la, tr, nx, _, _ = self._step_heights(ju[:, None] + 0 * tt, tt)
             u1 = np.clip((tt[:, :3] - LOADING_END) / (TRAIL_START - LOADING_END), 0.0, 1.0)
-            w1 = u1 ** 3 * (10.0 - 15.0 * u1 + 6.0 * u1 * u1)
-            y0s = la[:, :3] + w1 * _soft_plus(tr[:, :3] - la[:, :3], TRAIL_SMOOTH_M)
+            w1 = smootherstep(u1)
+            y0s = la[:, :3] + w1 * smooth_max0(tr[:, :3] - la[:, :3], TRAIL_SMOOTH_M)
             L = 0.5 - tb
             y0, m0 = y0s[:, 1], (y0s[:, 2] - y0s[:, 0]) / (2 * d) * L
             y1, m1 = nx[:, 4], (nx[:, 4] - nx[:, 3]) / d * L
@@ -940,8 +830,7 @@ class _Plan:
                        + (-2 * u ** 3 + 3 * u * u) * y1 + (u ** 3 - u * u) * m1)
         # C1 soft minimum with the trailing leg's cap: exactly h where the cap is CAP_SMOOTH_M above it
         with np.errstate(invalid="ignore"):
-            x = np.clip((h - cap) / CAP_SMOOTH_M, -1.0, None)
-        drop = CAP_SMOOTH_M * np.where(x >= 1.0, x, 0.25 * (x + 1.0) ** 2)
+            drop = smooth_max0(h - cap, CAP_SMOOTH_M)
         h = h - cap_w * CAP_MAX_DROP_M * np.tanh(drop / CAP_MAX_DROP_M)
         if np.any(np.isnan(h)):
             raise ValueError("speed is too high for this model or path: a stance foot is out of the leg's "
@@ -952,40 +841,9 @@ class _Plan:
 # ---------------------------------------------------------------------------------------------------------
 # walk
 # ---------------------------------------------------------------------------------------------------------
-def _soft_plus(x, w):
-    """C1 smooth max(x, 0): 0 below -w, x above w, (x + w)^2 / (4 w) between."""
-    return np.where(x >= w, x, np.where(x > -w, (x + w) ** 2 / (4.0 * w), 0.0))
-
-
-def _grid_interpolant(x0: float, per_unit: int, values: np.ndarray, periodic: bool):
-    """C1 cubic Hermite interpolant of ``values`` on the uniform grid x0 + i / per_unit (slopes by central
-    differences); periodic with period len(values) / per_unit, else clamped to the end values outside."""
-    v = np.asarray(values, dtype=np.float64)
-    n = len(v)
-    if periodic:
-        m = 0.5 * (np.roll(v, -1) - np.roll(v, 1))
-    else:
-        m = np.gradient(v)
-
-    def f(x):
-        p = (np.asarray(x, dtype=np.float64) - x0) * per_unit
-        if periodic:
-            p = np.mod(p, n)
-        else:
-            p = np.clip(p, 0.0, n - 1.0)
-        i = np.minimum(np.floor(p).astype(np.int64), n - 1 if periodic else n - 2)
-        u = p - i
-        i1 = (i + 1) % n
-        u2, u3 = u * u, u * u * u
-        return ((2 * u3 - 3 * u2 + 1) * v[i] + (u3 - 2 * u2 + u) * m[i] + (-2 * u3 + 3 * u2) * v[i1]
-                + (u3 - u2) * m[i1])
-
-    return f
-
-
 def _head_joints(R_back_W: np.ndarray, psi: np.ndarray) -> np.ndarray:
     """Head (yaw, pitch, roll) with Rz Ry Rx = R_back^T Rz(psi): the head level, looking along the path."""
-    M = np.swapaxes(R_back_W, -1, -2) @ _rot_z3(psi)
+    M = np.swapaxes(R_back_W, -1, -2) @ rot_z(psi)
     yaw = np.arctan2(M[..., 1, 0], M[..., 0, 0])
     pitch = np.arcsin(np.clip(-M[..., 2, 0], -1.0, 1.0))
     roll = np.arctan2(M[..., 2, 1], M[..., 2, 2])
@@ -1077,14 +935,14 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
     if uniform_straight:
         # the two steps of a cycle mirror each other: plan the first and repeat it
         half = plan.height(np.arange(n_grid // 2) / n_grid)
-        plan.height_fn = _grid_interpolant(0.0, n_grid, np.concatenate([half, half]), periodic=True)
+        plan.height_fn = grid_interpolant(0.0, n_grid, np.concatenate([half, half]), periodic=True)
         phi_c = np.arange(n_cyc) / n_cyc
         T_B_c, qb_c, psi_c = plan.body(phi_c)
         height = plan.height_fn(phi)
     else:
         g0 = -1.0
         grid = g0 + np.arange(int(np.ceil((phi[-1] + 2.5) * n_grid)) + 1) / n_grid
-        plan.height_fn = _grid_interpolant(g0, n_grid, plan.height(grid), periodic=False)
+        plan.height_fn = grid_interpolant(g0, n_grid, plan.height(grid), periodic=False)
         height = plan.height_fn(phi)
 
     if symmetric:
@@ -1092,7 +950,7 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         # leg and arm over one cycle, take the left ones from the half-cycle shift and the mirror
         # (Sections 3.2, 3.3), pose the figure over that cycle and repeat it along the path.
         T_F_c, lab_c, _ = plan.foot("right", phi_c)
-        T6 = _inv(T_B_c @ model.leg_base("right", qb_c)) @ T_F_c @ _inv(model.foot_tool)
+        T6 = inverse(T_B_c @ model.leg_base("right", qb_c)) @ T_F_c @ inverse(model.foot_tool)
         q_leg_c = _solve(model.right_leg, T6, q0["right_leg"], "right leg")
         T_A_c = hand_targets(arcs, R6_rest, phi_c, plan.rv_at_phi(phi_c))
         q_arm_c = _solve(model.right_arm, T_A_c, q0["right_arm"], "right arm")
@@ -1121,15 +979,14 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         feet = {side: plan.foot(side, phi) for side in ("right", "left")}
         joints, phase = {}, {}
         rv = plan.rv_at_phi(phi)
-        S = np.diag([1.0, -1.0, 1.0, 1.0])
         for side in ("right", "left"):
-            T6 = _inv(T_B2W @ model.leg_base(side, q_body)) @ feet[side][0] @ _inv(model.foot_tool)
+            T6 = inverse(T_B2W @ model.leg_base(side, q_body)) @ feet[side][0] @ inverse(model.foot_tool)
             leg = model.right_leg if side == "right" else model.left_leg
             joints[f"{side}_leg"] = _solve(leg, T6, q0[f"{side}_leg"], f"{side} leg")
             arm = model.right_arm if side == "right" else model.left_arm
             T_A = hand_targets(arcs, R6_rest, phi if side == "right" else phi - 0.5, rv)
             if side == "left":
-                T_A = S @ T_A @ S  # the mirror image in the left arm's (mirrored) base
+                T_A = mirror_frame(T_A)  # the mirror image in the left arm's (mirrored) base
             joints[f"{side}_arm"] = _solve(arm, T_A, q0[f"{side}_arm"], f"{side} arm")
             phase[side] = feet[side][1]
         R_back = T_B2W[..., :3, :3] @ model.back_frame(q_body)[..., :3, :3]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._curves import smoothstep
 from ._validation import as_float_array, check_finite, check_range
 
 __all__ = ["Path", "MAX_TURN_DEG"]
@@ -21,12 +22,6 @@ __all__ = ["Path", "MAX_TURN_DEG"]
 MAX_TURN_DEG = 120.0
 
 _DEDUP_TOL_M = 1e-9
-
-
-def _smoothstep(u: np.ndarray) -> np.ndarray:
-    """C1 step 0 -> 1 on u in [0, 1] (3u^2 - 2u^3), clamped outside."""
-    u = np.clip(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,7 +192,7 @@ class Path:
         v = np.full(s.shape, self.speeds[0])
         for i in range(1, len(self.speeds)):  # a loop over waypoints, vectorised over s
             u = (s - self._waypoint_s[i]) / self.transition_m + 0.5
-            v = v + (self.speeds[i] - self.speeds[i - 1]) * _smoothstep(u)
+            v = v + (self.speeds[i] - self.speeds[i - 1]) * smoothstep(u)
         return v
 
     @classmethod

@@ -48,14 +48,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._curves import end_blend, grid_interpolant, pchip_periodic, pchip_rows, smooth_max, smooth_max0, smootherstep, smoothstep
-from ._geometry import inverse, lowest_point_z, mirror_frame, pose, rot_x, rot_y, rot_z
-from ._validation import check_int, check_range
-from .arms import arm_arcs, hand_targets
-from .body import HumanModel
-from .dh import wrap_angle
-from .motion import SEGMENTS, Motion
-from .path import Path
+from .._curves import end_blend, grid_interpolant, pchip_periodic, pchip_rows, smooth_max, smooth_max0, smootherstep, smoothstep
+from .._geometry import inverse, lowest_point_z, mirror_frame, pose, rot_x, rot_y, rot_z
+from .._validation import check_int, check_range
+from ..arms import arm_arcs, hand_targets
+from ..body import HumanModel
+from ..dh import wrap_angle
+from ..motion import SEGMENTS, Motion
+from ..path import Path
+from .knee import (KNEE_MIN_FLEXION_RAD, KNEE_TOE_OFF_RAD, LOADING_END, LOADING_KNEE_RAD, PUSH_OFF_SMOOTH_RAD, push_off_knee,
+                   stance_knee)
+from .pelvis import PelvisPlan, head_joints
+from .progression import Progression
+from .boulic import (RV_RANGE, CycleLaws, cycle_laws, pelvis_rotation, pelvis_translation, sagittal_angles, speed_range,
+                     thorax_torsion)
 
 __all__ = [
     "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "speed_range", "cycle_laws", "pelvis_translation",
@@ -65,15 +71,6 @@ __all__ = [
 
 #: The four leg phases of Section 4.1, in label order 0..3.
 PHASES = ("heel_strike", "foot_flat", "push_off", "swing")
-
-#: Normalised speeds rv = v / Ht (1/s) accepted by ``walk``: Boulic's regimes b and c (rv >= 0.5, where
-#: the laws do not depend on the low-speed regime a) up to 2.3, above which the stance leg of this model can
-#: no longer span a step with a bent knee (and the arm arc would exceed the paper's 30 deg).
-RV_RANGE = (0.5, 2.3)
-
-#: Knee flexion (radians) of the leading stance leg at heel strike and after its loading response: the height
-#: of {B} is planned from it (Boulic's knee: 3 deg, gait.md §1.5; norms 0-5 deg at initial contact, §2.3).
-KNEE_MIN_FLEXION_RAD = np.deg2rad(5.0)
 
 #: Normalised time of foot flat (end of phase 0): Boulic's ankle control point at 8 % (gait.md §2.2).
 T_FOOT_FLAT = 0.08
@@ -85,11 +82,6 @@ T_FOOT_FLAT = 0.08
 T_OVER_ANKLE = 0.2
 T_OVER_ANKLE_SLOPE = 0.025
 
-#: Leading stance knee (``stance_knee``): a sin^2 loading-response bump of this height over [0, LOADING_END]
-#: (peak 17 deg at 15 %, norms 15-20 deg at 12-15 %, gait.md §2.3), larger above rv = 1.3.
-LOADING_KNEE_RAD = np.deg2rad(12.0)
-LOADING_END = 0.3
-
 #: Height of {B} in a step (``_Plan.height``, local time since the leading heel strike): the leading leg's
 #: loading response until LOADING_END, blended (smootherstep) into its heel-rise construction by TRAIL_START
 #: (knee ``push_off_knee``, ankle dorsiflexion PUSH_OFF_DORSIFLEXION_RAD: the heel rise keeps the body up in
@@ -100,16 +92,6 @@ BRIDGE_START = 0.44
 #: The heel-rise construction only raises the height (C1 smooth maximum of this width, metres): where the
 #: hip is not yet far enough ahead for it, the flat foot's height stays.
 TRAIL_SMOOTH_M = 0.01
-
-#: Trailing (push-off) knee target at toe off (norm ~40 deg, gait.md §2.3), reached by a concave rise of
-#: order PUSH_OFF_KNEE_POWER from the heel-off time of ``cycle_params``; the stance foot's pitch about its
-#: rolling toe is solved so that the knee follows it (``_Plan._stance``).
-KNEE_TOE_OFF_RAD = np.deg2rad(36.0)
-PUSH_OFF_KNEE_POWER = 2.0
-
-#: Width of the smooth maximum between the flat foot's knee and the push-off target: the heel rises where the
-#: target comes within this of the flat foot's knee.
-PUSH_OFF_SMOOTH_RAD = np.deg2rad(2.0)
 
 #: Largest ankle dorsiflexion (radians) the planner gives a flat or push-off foot (AAOS limit 20 deg): the heel
 #: rises at the latest there.
@@ -164,73 +146,6 @@ BLEND_ORDER = 6
 CLEARANCE_SMOOTH_M = 0.01
 
 
-# ---------------------------------------------------------------------------------------------------------
-# Boulic 1990 global laws
-# ---------------------------------------------------------------------------------------------------------
-def speed_range(model: HumanModel) -> tuple[float, float]:
-    """Walking speeds (m/s) accepted for ``model``: ``RV_RANGE`` times Ht = ``model.hip_height``."""
-    return RV_RANGE[0] * model.hip_height, RV_RANGE[1] * model.hip_height
-
-
-def cycle_laws(rv) -> dict[str, np.ndarray]:
-    """Boulic's spatio-temporal laws for normalised speed rv = v / Ht (1/s), vectorised.
-
-    Returns a dict of arrays: ``rel_stride`` RLc = 1.346 sqrt(rv) (stride / Ht), ``cycle_s`` Dc = RLc / rv,
-    ``stance_s`` Ds = 0.752 Dc - 0.143, ``swing_s`` Db = 0.248 Dc + 0.143, ``stance_fraction`` Ds / Dc (the
-    toe-off time), ``double_support_fraction`` 2 (Ds / Dc - 1/2) (both double supports together).
-    Source: gait.md §1.1 (C1, C3).
-    """
-    rv = np.asarray(rv, dtype=np.float64)
-    rel = 1.346 * np.sqrt(rv)
-    dc = rel / rv
-    ds = 0.752 * dc - 0.143
-    return {"rel_stride": rel, "cycle_s": dc, "stance_s": ds, "swing_s": 0.248 * dc + 0.143,
-            "stance_fraction": ds / dc, "double_support_fraction": 2.0 * (ds / dc - 0.5)}
-
-
-def pelvis_translation(t, rv) -> np.ndarray:
-    """Oscillations of the spine origin about uniform progression, (..., 3) = (forward, left, up), metres.
-
-    Boulic's laws (gait.md §1.3) with continuous amplitudes: up = -Av + Av sin 2pi(2t - 0.35), Av = 0.015 rv
-    (never above the mean height); left = Al sin 2pi(t - 0.1), Al = -0.032 (over the right leg at t = 0.35);
-    forward = Afb sin 2pi(2t + 2phi), phi = 0.625 - Ds/Dc, Afb = 0.021 (slowest at mid-stance). Below
-    rv = 0.5 the amplitudes follow the quadratic laws scaled to join continuously.
-    """
-    t = np.asarray(t, dtype=np.float64)
-    rv = np.asarray(rv, dtype=np.float64)
-    low = np.minimum(rv, 0.5)
-    ramp = 4.0 * (low - low * low)  # 1 at rv >= 0.5, continuous quadratic below
-    av = 0.015 * rv
-    al = -0.032 * ramp
-    afb = 0.021 * ramp
-    phi = 0.625 - cycle_laws(rv)["stance_fraction"]
-    up = -av + av * np.sin(2 * np.pi * (2 * t - 0.35))
-    left = al * np.sin(2 * np.pi * (t - 0.1))
-    fwd = afb * np.sin(2 * np.pi * (2 * t + 2 * phi))
-    return np.stack(np.broadcast_arrays(fwd, left, up), axis=-1)
-
-
-def pelvis_rotation(t, rv) -> np.ndarray:
-    """Pelvis rotations (..., 3) = (torsion about z, forward tilt about y, list about x), radians.
-
-    torsion = 4 rv cos(2 pi t) deg (right hip forward at the right heel strike); tilt = A1 (1 - sin 2pi(2t -
-    0.1)) deg forward, A1 = 2 (8 rv - 8 rv^2 below rv = 0.5); list: piecewise cosines with breaks at 0, 0.15,
-    0.5, 0.65, peak 2 A2 = 3.32 rv deg, the swing side dropping (gait.md §1.4, C1/C3 amplitudes).
-    """
-    t = np.asarray(t, dtype=np.float64)
-    rv = np.asarray(rv, dtype=np.float64)
-    tt = np.mod(t, 1.0)
-    low = np.minimum(rv, 0.5)
-    a1 = np.where(rv >= 0.5, 2.0, 8.0 * low - 8.0 * low * low)
-    torsion = 4.0 * rv * np.cos(2 * np.pi * tt)
-    tilt = a1 * (1.0 - np.sin(2 * np.pi * (2 * tt - 0.1)))
-    a2 = 1.66 * rv
-    h = np.mod(tt, 0.5)  # the second half mirrors the first with the opposite sign
-    shape = np.where(h < 0.15, 1.0 - np.cos(np.pi * h / 0.15), 1.0 + np.cos(np.pi * (h - 0.15) / 0.35))
-    lst = np.where(tt < 0.5, -a2, a2) * shape
-    return np.deg2rad(np.stack(np.broadcast_arrays(torsion, tilt, lst), axis=-1))
-
-
 def _pivot(u):
     """Share (0..1) of the push-off turn of the stance foot towards the path's heading at push-off progress u
     in [0, 1]: complete by u = PIVOT_END (C1), while the heel is still low, so the turn does not become an
@@ -245,81 +160,6 @@ def _t_over_ankle(rv):
     return T_OVER_ANKLE + T_OVER_ANKLE_SLOPE * np.clip(np.asarray(rv, dtype=np.float64) - 1.5, 0.0, None)
 
 
-def _by_rv(t, rv, *extra):
-    """Broadcast t, rv (and extra per-sample parameters) and group the samples by distinct parameter values:
-    (shape, flat t, unique parameter rows (U, n), row index per sample)."""
-    arrs = np.broadcast_arrays(np.asarray(t, dtype=np.float64), np.asarray(rv, dtype=np.float64),
-                               *[np.asarray(e, dtype=np.float64) for e in extra])
-    shape = arrs[0].shape
-    par = np.stack([a.reshape(-1) for a in arrs[1:]], axis=-1)
-    key = par[:, 0] if par.shape[1] == 1 else par[:, 0] + 1j * par[:, 1]  # at most two parameters
-    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
-    return shape, arrs[0].reshape(-1), par[first], inv.reshape(-1)
-
-
-def thorax_torsion(t, rv) -> np.ndarray:
-    """Thorax torsion about the vertical (radians), counter to the pelvis: periodic PCHIP through
-    (0.1, -4/3 rv), (0.4, 1.5 rv), (0.6, 4/3 rv), (0.9, -1.5 rv) degrees (gait.md §1.4, sign as the pelvis
-    torsion chosen here)."""
-    shape, tt, par, rows = _by_rv(t, rv)
-    r = par[:, 0]
-    x = np.broadcast_to([0.1, 0.4, 0.6, 0.9], (len(r), 4))
-    y = np.stack([-4 / 3 * r, 1.5 * r, 4 / 3 * r, -1.5 * r], axis=-1)
-    return np.deg2rad(pchip_rows(x, y, tt, rows)).reshape(shape)
-
-
-def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
-    """Boulic's hip, knee and ankle flexion (..., 3), radians (+ flexion / dorsiflexion), regimes b and c.
-
-    Control points of gait.md §1.5 (u = (rv - 1.3)/1.7 for rv >= 1.3), periodic PCHIP. Used as the source of
-    the swing foot's path (their planar forward kinematics); the legs' joints themselves come from the IK.
-    """
-    shape, tt, par, rows = _by_rv(t, rv, stance_fraction)
-    u = np.clip((par[:, 0] - 1.3) / 1.7, 0.0, None)
-    sf = par[:, 1]
-    one = np.ones_like(u)
-    # In regime b the hip's first and last points coincide (x = -0.1 = 0.9 - 1); regime c separates them.
-    # A tiny separation in regime b gives the limit of regime c, so the curve is continuous at rv = 1.3.
-    uh = np.maximum(u, 1e-7)
-    hip = pchip_rows(np.stack([-0.1 + 0.2 * uh, 0.5 * one, 0.9 * one], -1),
-                      np.stack([25 + 5 * uh, -15 * one, 25 + 6 * uh], -1), tt, rows)
-    knee = pchip_rows(np.stack([0.17 - 0.05 * u, 0.4 * one, 0.75 - 0.05 * u, 1 - 0.03 * u], -1),
-                       np.stack([3 + 22 * u, 3 * one, 70 - 5 * u, 3 + 3 * u], -1), tt, rows)
-    ankle = pchip_rows(np.stack([0 * one, 0.08 * one, 0.5 - 0.1 * u, sf, 0.85 * one], -1),
-                        np.stack([-3 + 5 * u, -18 + 4 * u, 8 - 3 * u, -20 - 8 * u, -3 + 5 * u], -1), tt, rows)
-    return np.deg2rad(np.stack([hip, knee, ankle], axis=-1)).reshape(shape + (3,))
-
-
-def stance_knee(t, rv=1.3) -> np.ndarray:
-    """Knee flexion (radians) of the leading stance leg, from which the height of {B} is planned.
-
-    KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump LOADING_KNEE_RAD sin^2(pi t /
-    LOADING_END) (norms of gait.md §2.3: 0-5 deg at initial contact, 15-20 in loading response), then the
-    minimum again. Above rv = 1.3 the bump grows like Boulic's regime-c loading knee, by 22 u deg with
-    u = (rv - 1.3) / 1.7 (gait.md §1.5). C1 in t; t normalised cycle time, rv normalised speed (1/s).
-    """
-    t = np.asarray(t, dtype=np.float64)
-    u = np.clip((np.asarray(rv, dtype=np.float64) - 1.3) / 1.7, 0.0, None)
-    load = np.where((t > 0.0) & (t < LOADING_END), np.sin(np.pi * t / LOADING_END) ** 2, 0.0)
-    return KNEE_MIN_FLEXION_RAD + (LOADING_KNEE_RAD + np.deg2rad(40.0) * u) * load
-
-
-def push_off_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
-    """Knee flexion target (radians) of the trailing stance leg: 2 PUSH_OFF_SMOOTH_RAD below
-    KNEE_MIN_FLEXION_RAD until ``t_heel_off``, then a concave rise 1 - (1 - u)^PUSH_OFF_KNEE_POWER, u = (t -
-    t_heel_off) / (t_toe_off - t_heel_off), to KNEE_TOE_OFF_RAD at ``t_toe_off``, held after (a monotone
-    rise into the swing's flexion, gait.md §2.3: ~40 deg at toe off). Where it exceeds the knee of the flat
-    foot, the heel rises so that the knee follows it. t, t_heel_off, t_toe_off: normalised cycle time."""
-    t = np.asarray(t, dtype=np.float64)
-    k0 = KNEE_MIN_FLEXION_RAD - 2.0 * PUSH_OFF_SMOOTH_RAD
-    u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, None)
-    u = np.minimum(u, 1.0)
-    return k0 + (KNEE_TOE_OFF_RAD - k0) * (1.0 - (1.0 - u) ** PUSH_OFF_KNEE_POWER)
-
-
-# ---------------------------------------------------------------------------------------------------------
-# small geometry helpers
-# ---------------------------------------------------------------------------------------------------------
 # ---------------------------------------------------------------------------------------------------------
 # the planner
 # ---------------------------------------------------------------------------------------------------------
@@ -339,76 +179,27 @@ class _Plan:
         c_F, a_F = model.foot_ellipsoid
         self.c_F, self.a_F = np.asarray(c_F, float), np.asarray(a_F, float)
         self.ankle_F = np.array([-(model.foot_length - model.heel_to_ankle), 0.0, model.ankle_height])
-        self._build_tables(steps)
+        self.progression = Progression.along(path, speed, model.hip_height, steps)
         self._build_roll_table()
         self._cycle_cache = {}  # side -> {cycle k: (rv, t_to, t_ho, p_hs)}
         self.height_fn = None  # phi -> height of {B} (metres); None: Boulic's vertical law about 0
 
     # -- progression along the path ------------------------------------------------------------------
-    def _stride(self, v):
-        return cycle_laws(v / self.Ht)["rel_stride"] * self.Ht
-
-    def _build_tables(self, steps: int) -> None:
-        sp = self.path.speeds if self.path.speeds is not None else np.array([self.speed])
-        v_hi, v_lo = float(np.max(sp)), float(np.min(sp))
-        s_max = (steps / 2 + 3) * float(self._stride(v_hi)) + 2 * self.path.transition_m
-        s_min = -3 * float(self._stride(v_lo))
-        n = int(np.ceil((s_max - s_min) / 0.005)) + 1
-        s = np.linspace(s_min, s_max, n)
-        v = self.path.speed_at(s, self.speed)
-        i0 = int(np.searchsorted(s, 0.0))
-        s = np.insert(s, i0, 0.0) if s[i0] != 0.0 else s
-        v = self.path.speed_at(s, self.speed)
-        dphi = 1.0 / self._stride(v)
-        dtime = 1.0 / v
-        ds = np.diff(s)
-        phi = np.concatenate([[0.0], np.cumsum(0.5 * (dphi[1:] + dphi[:-1]) * ds)])
-        tim = np.concatenate([[0.0], np.cumsum(0.5 * (dtime[1:] + dtime[:-1]) * ds)])
-        i0 = int(np.searchsorted(s, 0.0))
-        self._s_tab, self._phi_tab, self._time_tab = s, phi - phi[i0], tim - tim[i0]
-        self._uniform = self.path.is_uniform
-        if self._uniform:  # exact linear progression (float-exact periodicity for the symmetry shortcut)
-            self._stride0 = float(self._stride(v[0]))
-
     def s_of_phi(self, phi):
-        phi = np.asarray(phi, dtype=np.float64)
-        if self._uniform:
-            return phi * self._stride0
-        return np.interp(phi, self._phi_tab, self._s_tab)
+        return self.progression.s_of_phi(phi)
 
     def time_of_phi(self, phi):
-        phi = np.asarray(phi, dtype=np.float64)
-        if self._uniform:
-            return phi * float(cycle_laws(self.speed_at_phi(0.0) / self.Ht)["cycle_s"])
-        return np.interp(phi, self._phi_tab, self._time_tab)
+        return self.progression.time_of_phi(phi)
 
     def speed_at_phi(self, phi):
-        return self.path.speed_at(self.s_of_phi(phi), self.speed)
+        return self.progression.speed_at_phi(phi)
 
     def rv_at_phi(self, phi):
-        return self.speed_at_phi(phi) / self.Ht
+        return self.progression.rv_at_phi(phi)
 
     # -- body ----------------------------------------------------------------------------------------
     def body(self, phi, level=False):
-        """T_B2W (..., 4, 4), q_body (..., 3), heading (...). The height of {B} is ``height_fn`` (Boulic's
-        vertical oscillation if None), or 0 with ``level``."""
-        phi = np.asarray(phi, dtype=np.float64)
-        t = np.mod(phi, 1.0)
-        rv = self.rv_at_phi(phi)
-        xy, psi = self.path.pose_at(self.s_of_phi(phi))
-        tr = pelvis_translation(t, rv)
-        rot = pelvis_rotation(t, rv)
-        fwd = np.stack([np.cos(psi), np.sin(psi)], -1)
-        left = np.stack([-np.sin(psi), np.cos(psi)], -1)
-        p = np.empty(phi.shape + (3,))
-        p[..., :2] = xy + tr[..., 0:1] * fwd + tr[..., 1:2] * left
-        if level:
-            p[..., 2] = 0.0
-        else:
-            p[..., 2] = tr[..., 2] if self.height_fn is None else self.height_fn(phi)
-        R = rot_z(psi) @ rot_x(rot[..., 2])
-        q_body = np.stack([rot[..., 0], rot[..., 1], thorax_torsion(t, rv) - rot[..., 0]], axis=-1)
-        return pose(R, p), q_body, psi
+        return PelvisPlan(self.progression, None if level else self.height_fn).body(phi)
 
     # -- foot rolling on its ellipsoid ---------------------------------------------------------------
     def _build_roll_table(self) -> None:
@@ -445,13 +236,13 @@ class _Plan:
             off = 0.0 if side == "right" else 0.5
             kn = np.asarray(new)
             rv = self.rv_at_phi(kn + off + 0.5)
-            t_to = cycle_laws(rv)["stance_fraction"]
+            t_to = cycle_laws(rv).stance_fraction
             ang = sagittal_angles(0.0, rv, t_to)
             # toe-up foot angle of Boulic's leg at heel strike, capped (clinical foot-floor angles 15-25 deg)
             p_hs = np.minimum(ang[..., 0] - ang[..., 1] + ang[..., 2], HEEL_STRIKE_PITCH_MAX_RAD)
             # Push-off knee rise once the hip is HEEL_OFF_LEAD x Ht ahead of the flat foot's ankle (earlier when
             # faster), at the latest 1 - toe-off.
-            t_ho = np.clip(_t_over_ankle(rv) + HEEL_OFF_LEAD / cycle_laws(rv)["rel_stride"], T_FOOT_FLAT + 0.1,
+            t_ho = np.clip(_t_over_ankle(rv) + HEEL_OFF_LEAD / cycle_laws(rv).rel_stride, T_FOOT_FLAT + 0.1,
                            1.0 - t_to)
             for i, x in enumerate(new):
                 cache[x] = (rv[i], t_to[i], t_ho[i], p_hs[i])
@@ -841,15 +632,6 @@ class _Plan:
 # ---------------------------------------------------------------------------------------------------------
 # walk
 # ---------------------------------------------------------------------------------------------------------
-def _head_joints(R_back_W: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """Head (yaw, pitch, roll) with Rz Ry Rx = R_back^T Rz(psi): the head level, looking along the path."""
-    M = np.swapaxes(R_back_W, -1, -2) @ rot_z(psi)
-    yaw = np.arctan2(M[..., 1, 0], M[..., 0, 0])
-    pitch = np.arcsin(np.clip(-M[..., 2, 0], -1.0, 1.0))
-    roll = np.arctan2(M[..., 2, 1], M[..., 2, 2])
-    return np.stack([yaw, pitch, roll], axis=-1)
-
-
 def _solve(chain, T, q0, what: str) -> np.ndarray:
     q, ok = chain.ik_nearest(T, q0)
     if not np.all(ok):
@@ -961,7 +743,7 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         q_left_arm = model.left_arm.in_window(model.right_arm.mirror_joints(q_arm_c[half]))
         joints_c = {"right_leg": q_leg_c, "left_leg": q_left_leg,
                     "right_arm": q_arm_c, "left_arm": q_left_arm,
-                    "body": qb_c, "head": _head_joints(R_back_c, psi_c)}
+                    "body": qb_c, "head": head_joints(R_back_c, psi_c)}
         centers_c, rotations_c = model.segment_poses(joints_c, T_B_c)
         idx = np.arange(F) % n_cyc
         _, heading = path.pose_at(0.0)
@@ -991,7 +773,7 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
             phase[side] = feet[side][1]
         R_back = T_B2W[..., :3, :3] @ model.back_frame(q_body)[..., :3, :3]
         joints["body"] = q_body
-        joints["head"] = _head_joints(R_back, psi)
+        joints["head"] = head_joints(R_back, psi)
         centers, rotations = model.segment_poses(joints, T_B2W)
     contact = {side: phase[side] < 3 for side in ("right", "left")}
     times = plan.time_of_phi(phi)
@@ -999,13 +781,13 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
     rv0 = float(plan.rv_at_phi(0.0))
     laws = cycle_laws(rv0)
     v0 = float(plan.speed_at_phi(0.0))
-    stride = float(laws["rel_stride"]) * model.hip_height
+    stride = float(laws.rel_stride) * model.hip_height
     meta = {
         "speed_m_s": v0, "height_m": model.height, "leg_height_m": model.hip_height, "rv": rv0,
-        "cycle_s": float(laws["cycle_s"]), "stride_m": stride, "step_m": stride / 2,
-        "cadence_steps_per_min": 120.0 / float(laws["cycle_s"]),
-        "stance_fraction": float(laws["stance_fraction"]),
-        "double_support_fraction": float(laws["double_support_fraction"]),
+        "cycle_s": float(laws.cycle_s), "stride_m": stride, "step_m": stride / 2,
+        "cadence_steps_per_min": 120.0 / float(laws.cycle_s),
+        "stance_fraction": float(laws.stance_fraction),
+        "double_support_fraction": float(laws.double_support_fraction),
         "pelvis_height_min_m": float(height.min()), "pelvis_height_max_m": float(height.max()),
         "symmetric": bool(symmetric),
         "uniform_time": bool(path.is_uniform),

@@ -18,7 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
-from walker._validation import check_range
+from walker.validation import check_range
 
 from .scene import Camera
 

@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from walker._validation import check_range
+from walker.validation import check_range
 
 from .exr import atomic_write
 

@@ -24,7 +24,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from walker._validation import check_int, check_range
+from walker.validation import check_int, check_range
 
 from .exr import camera_attributes, check_compression, check_writable_target, write_exr
 from .preview import to_srgb8, write_gif, write_png

@@ -19,7 +19,7 @@ from typing import Mapping
 
 import numpy as np
 
-from walker._validation import check_int, check_range, check_shape
+from walker.validation import check_int, check_range, check_shape
 
 __all__ = ["Camera", "Floor", "FrameScene", "DEFAULT_COLORS", "FLOOR_COLOR", "OPTIONS", "describe"]
 

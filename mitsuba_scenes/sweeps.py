@@ -35,7 +35,7 @@ from typing import Mapping
 
 import numpy as np
 
-from walker._validation import check_int, check_range
+from walker.validation import check_int, check_range
 
 if sys.version_info >= (3, 11):
     import tomllib

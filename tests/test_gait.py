@@ -24,13 +24,13 @@ def model():
 def test_cycle_laws_match_gait_notes_table(rv, dc, stance, rlc):
     """gait.md §1.1 derived table: Dc, stance % and RLc at RV 1.0 / 1.5 / 2.0 / 2.3 (rounded there)."""
     laws = gait.cycle_laws(rv)
-    assert laws["cycle_s"] == pytest.approx(dc, abs=0.006)
-    assert laws["stance_fraction"] == pytest.approx(stance, abs=0.0006)
-    assert laws["rel_stride"] == pytest.approx(rlc, abs=0.006)
+    assert laws.cycle_s == pytest.approx(dc, abs=0.006)
+    assert laws.stance_fraction == pytest.approx(stance, abs=0.0006)
+    assert laws.rel_stride == pytest.approx(rlc, abs=0.006)
     # Dc = RLc / rv has units of seconds (gait.md pitfall 4), double support = 2 (Ds/Dc - 1/2)
-    assert laws["cycle_s"] == pytest.approx(laws["rel_stride"] / rv)
-    assert laws["double_support_fraction"] == pytest.approx(2 * (laws["stance_fraction"] - 0.5))
-    assert laws["stance_s"] + laws["swing_s"] == pytest.approx(laws["cycle_s"])
+    assert laws.cycle_s == pytest.approx(laws.rel_stride / rv)
+    assert laws.double_support_fraction == pytest.approx(2 * (laws.stance_fraction - 0.5))
+    assert laws.stance_s + laws.swing_s == pytest.approx(laws.cycle_s)
 
 
 def test_pelvis_translation_laws():
@@ -82,7 +82,7 @@ def test_thorax_counter_rotates_against_pelvis():
 def test_sagittal_curves_match_gait_notes_extrema(rv, hip_max, knee_peak, knee_peak_t):
     """gait.md §1.6 evaluated extrema of Boulic's hip and knee curves."""
     t = np.linspace(0, 1, 20001)
-    sf = gait.cycle_laws(rv)["stance_fraction"]
+    sf = gait.cycle_laws(rv).stance_fraction
     hip, knee, ankle = np.rad2deg(gait.sagittal_angles(t, rv, sf)).T
     assert hip.max() == pytest.approx(hip_max, abs=0.15)
     assert hip.min() == pytest.approx(-15.0, abs=0.05)
@@ -93,8 +93,8 @@ def test_sagittal_curves_match_gait_notes_extrema(rv, hip_max, knee_peak, knee_p
 def test_sagittal_curves_continuous_across_regimes():
     t = np.linspace(0, 1, 201)
     for rv in (1.3,):
-        a = gait.sagittal_angles(t, rv - 1e-9, gait.cycle_laws(rv)["stance_fraction"])
-        b = gait.sagittal_angles(t, rv + 1e-9, gait.cycle_laws(rv)["stance_fraction"])
+        a = gait.sagittal_angles(t, rv - 1e-9, gait.cycle_laws(rv).stance_fraction)
+        b = gait.sagittal_angles(t, rv + 1e-9, gait.cycle_laws(rv).stance_fraction)
         np.testing.assert_allclose(a, b, atol=1e-7)
 
 

@@ -32,7 +32,7 @@ from typing import Mapping
 import numpy as np
 
 from ._geometry import mirror_frame, rot_x, rot_y, rot_z, translation
-from ._validation import check_range, check_shape
+from .validation import check_range, check_shape
 from .dual_elbow import dual_elbow
 from .elbow import elbow
 from .motion import SEGMENTS

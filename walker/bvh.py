@@ -30,7 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from ._geometry import axis_rotations
-from ._validation import check_range, check_shape
+from .validation import check_range, check_shape
 from .motion import PARENTS, SEGMENTS, Motion, write_atomic
 
 __all__ = ["EULER_ORDERS", "UNITS", "matrices_from_euler", "euler_from_matrices", "joint_positions",

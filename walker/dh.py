@@ -20,7 +20,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._validation import as_float_array, check_range, check_shape, check_transform
+from .validation import as_float_array, check_range, check_shape, check_transform
 
 __all__ = [
     "TWO_PI", "LIMIT_TOL_RAD", "REACH_TOL", "AXIS_TOL_M", "ALIGNED_TOL", "wrap_angle", "link_transforms",

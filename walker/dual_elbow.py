@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_shape
+from .validation import check_shape
 from .dh import (AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, pose_columns,
                  unit_or_x, wrap_near)
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._curves import smoothstep
-from ._validation import as_float_array, check_finite, check_range
+from .validation import as_float_array, check_finite, check_range
 
 __all__ = ["Path", "MAX_TURN_DEG"]
 

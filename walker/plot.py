@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._validation import check_int, check_range
+from .validation import check_int, check_range
 from .dual_elbow import DualElbowChain
 from .elbow import ElbowChain
 from .motion import Motion, write_atomic

@@ -1,0 +1,69 @@
+"""The Cartesian plan of one walk (Section 4.2): progression, the body frame {B} and both feet.
+
+Built in dependency order, each part frozen once made: the progression along the path; {B} level; the
+footprints and the rolling foot; the height of {B} planned from the stance legs on the level plan; {B}
+with that height; then each foot's stance and swing under it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ..path import Path
+from .feet import FootTrack
+from .foot_roll import FootRoll
+from .footprints import Footprints
+from .leg_reach import LegReach
+from .pelvis import PelvisPlan
+from .pelvis_height import HeightPlanner, plan_pelvis_height
+from .progression import Progression
+from .stance import Stance
+from .swing import Swing
+
+__all__ = ["GaitPlan", "SIDES", "CYCLES_BEFORE", "CYCLES_AFTER"]
+
+SIDES = ("right", "left")
+
+#: Stances planned before the walk's first and after its last cycle (the height plan and the swings look
+#: back to the previous and ahead to the next footprints).
+CYCLES_BEFORE = 3
+CYCLES_AFTER = 3
+
+
+@dataclass(frozen=True, eq=False)
+class GaitPlan:
+    """Everything the limbs are solved from; build with :meth:`build`.
+
+    Attributes
+    ----------
+    model : the ``walker.HumanModel``.
+    progression : phase <-> arc length <-> time.
+    pelvis : {B} with its planned height (``pelvis.height``, phi -> metres).
+    feet : ``"right"``/``"left"`` -> :class:`FootTrack`.
+    """
+
+    model: object
+    progression: Progression
+    pelvis: PelvisPlan
+    feet: Mapping[str, FootTrack]
+
+    @classmethod
+    def build(cls, model, path: Path, speed_m_s: float, steps: int, *, periodic: bool) -> "GaitPlan":
+        """The plan of a walk of ``steps`` steps on ``path``; ``periodic`` for uniform straight walking (the
+        height of {B} is planned over one step and repeated)."""
+        progression = Progression.along(path, speed_m_s, model.hip_height, steps)
+        roll = FootRoll.of_model(model)
+        leg = LegReach.of_model(model)
+        cycles = range(-CYCLES_BEFORE, int(np.ceil(steps / 2)) + 1 + CYCLES_AFTER)
+        footprints = {side: Footprints.plan(side, progression, model.hip_width, roll, cycles) for side in SIDES}
+        planner = HeightPlanner(model, PelvisPlan(progression), footprints, roll, leg)
+        height: Callable = plan_pelvis_height(planner, periodic=periodic, phi_end=steps / 2)
+        pelvis = PelvisPlan(progression, height)
+        feet = {}
+        for side in SIDES:
+            stance = Stance(side, model, footprints[side], roll, leg, pelvis)
+            feet[side] = FootTrack(stance, Swing(stance))
+        return cls(model=model, progression=progression, pelvis=pelvis, feet=feet)

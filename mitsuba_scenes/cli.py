@@ -143,14 +143,13 @@ def _make_motion(args, min_frames: int = 1):
 
 
 def _check_new_file(path: Path, overwrite: bool, flag: str) -> None:
-    from .exr import check_writable_target
-
+    from walker.files import check_target
 
     try:
-        check_writable_target(path, overwrite)
+        check_target(path, overwrite)
     except FileExistsError:
         raise FileExistsError(f"{flag} {str(path)!r} already exists; add --overwrite to replace it") from None
-    except (NotADirectoryError, PermissionError) as exc:
+    except (FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError, ValueError) as exc:
         raise type(exc)(f"{flag}: {exc}") from None
 
 

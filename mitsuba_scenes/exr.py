@@ -9,16 +9,15 @@ float64 1-vector), ``view`` (str) and ``walker_version`` (str). See notes/mitsub
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Mapping
 
 import numpy as np
 
-__all__ = ["EXRImage", "COMPRESSIONS", "write_exr", "read_exr", "camera_attributes", "check_writable_target",
-           "check_compression", "atomic_write"]
+from walker.files import check_target, write_atomic
+
+__all__ = ["EXRImage", "COMPRESSIONS", "write_exr", "read_exr", "camera_attributes", "check_compression"]
 
 #: EXR compressions accepted by ``write_exr`` (lossless ones only). ZIP is the default and readable
 #: everywhere; ZSTD (OpenEXR >= 3.4) writes ~3x faster and smaller (bench/render.py).
@@ -55,25 +54,6 @@ def camera_attributes(camera) -> dict:
         "camera_up": np.asarray(camera.up, dtype=np.float64).reshape(3).copy(),
         "camera_fov_deg": np.array([float(camera.fov_deg)], dtype=np.float64),
     }
-
-
-def check_writable_target(path, overwrite: bool) -> Path:
-    """Raise unless ``path`` can be written: its folder exists and is writable, and it is new or ``overwrite``.
-
-    Raises
-    ------
-    FileExistsError if ``path`` exists and ``overwrite`` is False; NotADirectoryError / PermissionError
-    for a missing or read-only folder.
-    """
-    path = Path(path)
-    folder = path.parent
-    if not folder.is_dir():
-        raise NotADirectoryError(f"output folder {str(folder)!r} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise PermissionError(f"output folder {str(folder)!r} is not writable")
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{str(path)!r} already exists; pass overwrite=True (CLI: --overwrite) to replace it")
-    return path
 
 
 def check_compression(compression: str) -> str:
@@ -128,13 +108,13 @@ def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str
 
     Raises
     ------
-    ValueError for bad shapes/dtypes or reserved attribute names; FileExistsError, NotADirectoryError,
-    PermissionError from ``check_writable_target``.
+    ValueError for bad shapes/dtypes or reserved attribute names; FileExistsError, FileNotFoundError,
+    PermissionError, ... from ``walker.files.check_target``.
     """
     import OpenEXR
 
     check_compression(compression)
-    path = check_writable_target(path, overwrite)
+    path = check_target(path, overwrite)
     rgb = _contiguous(rgb, np.float32, (3,), "rgb", None)
     hw = rgb.shape[:2]
     channels = {"RGB": rgb}
@@ -149,42 +129,8 @@ def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str
                              f"(reserved: {', '.join(_RESERVED)})")
         header[key] = np.ascontiguousarray(value) if isinstance(value, np.ndarray) else value
     threads = OpenEXR.global_thread_count()  # use the OpenEXR pool if the caller enabled it
-    return atomic_write(path, lambda tmp: OpenEXR.File(header, channels, num_threads=threads).write(tmp),
-                        overwrite=overwrite)
-
-
-def atomic_write(path, save: Callable[[str], object], *, overwrite: bool = False) -> Path:
-    """Call ``save(tmp)`` on a temporary file in ``path``'s folder, then move it to ``path`` atomically.
-
-    Nothing is left behind on failure. Without ``overwrite`` an existing ``path`` is never replaced
-    (FileExistsError), even if it appears while ``save`` runs.
-    """
-    path = check_writable_target(path, overwrite)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        save(tmp)
-        _publish(tmp, path, overwrite)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-    return path
-
-
-def _publish(tmp: str, path: Path, overwrite: bool) -> None:
-    """Move the finished ``tmp`` to ``path`` atomically; without ``overwrite`` never clobber a file."""
-    if overwrite:
-        os.replace(tmp, path)
-        return
-    try:
-        os.link(tmp, path)  # atomic and fails if path exists, unlike os.replace
-    except FileExistsError:
-        raise FileExistsError(f"{str(path)!r} already exists; pass overwrite=True (CLI: --overwrite) "
-                              "to replace it") from None
-    except OSError:  # a filesystem without hard links
-        if path.exists():
-            raise FileExistsError(f"{str(path)!r} already exists; pass overwrite=True (CLI: --overwrite) "
-                                  "to replace it") from None
-        os.replace(tmp, path)
+    return write_atomic(path, lambda tmp: OpenEXR.File(header, channels, num_threads=threads).write(tmp),
+                        overwrite=overwrite, to_path=True)
 
 
 def read_exr(path) -> EXRImage:

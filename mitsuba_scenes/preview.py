@@ -13,7 +13,7 @@ import numpy as np
 
 from walker.validation import check_range
 
-from .exr import atomic_write
+from walker.files import write_atomic
 
 __all__ = ["to_srgb8", "write_png", "write_gif"]
 
@@ -55,7 +55,7 @@ def write_png(path, image, *, overwrite: bool = False) -> Path:
     from PIL import Image
 
     img = Image.fromarray(_as_uint8(image, "image"), mode="RGB")
-    return atomic_write(path, lambda tmp: img.save(tmp, format="PNG"), overwrite=overwrite)
+    return write_atomic(path, lambda f: img.save(f, format="PNG"), overwrite=overwrite)
 
 
 def write_gif(path, images: Sequence, *, fps: float = 25.0, max_width: int | None = 320,
@@ -90,8 +90,8 @@ def write_gif(path, images: Sequence, *, fps: float = 25.0, max_width: int | Non
     pil = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in rgb]
     duration_ms = max(10, int(round(1000.0 / fps / 10.0)) * 10)
 
-    def save(tmp):
-        pil[0].save(tmp, format="GIF", save_all=True, append_images=pil[1:], duration=duration_ms, loop=0,
+    def save(f):
+        pil[0].save(f, format="GIF", save_all=True, append_images=pil[1:], duration=duration_ms, loop=0,
                     optimize=False)
 
-    return atomic_write(path, save, overwrite=overwrite)
+    return write_atomic(path, save, overwrite=overwrite)

@@ -24,9 +24,10 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from walker.files import check_target
 from walker.validation import check_int, check_range
 
-from .exr import camera_attributes, check_compression, check_writable_target, write_exr
+from .exr import camera_attributes, check_compression, write_exr
 from .preview import to_srgb8, write_gif, write_png
 from .scene import FrameScene, describe
 from .sweeps import Sweep, load_sweep
@@ -362,7 +363,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
             raise IsADirectoryError(f"{str(p)!r} is a folder; cannot write a file there")
     out.mkdir(parents=True, exist_ok=True)
     for p in paths[:1]:
-        check_writable_target(p, overwrite)
+        check_target(p, overwrite)
 
     import walker
 

@@ -1,14 +1,13 @@
-"""EXR frames (mitsuba_scenes.exr): bit-exact round trip, attributes, atomic no-overwrite writes, contiguity."""
+"""EXR frames (mitsuba_scenes.exr): bit-exact round trip, attributes, no-overwrite writes, contiguity (the atomic
+writer itself: test_files.py)."""
 
 from __future__ import annotations
-
-import os
 
 import numpy as np
 import OpenEXR
 import pytest
 
-from mitsuba_scenes.exr import COMPRESSIONS, atomic_write, camera_attributes, read_exr, write_exr
+from mitsuba_scenes.exr import COMPRESSIONS, camera_attributes, read_exr, write_exr
 from mitsuba_scenes.scene import Camera
 
 
@@ -104,48 +103,9 @@ def test_overwrite_replaces(tmp_path):
     assert _files(tmp_path) == ["f.exr"]
 
 
-def test_failed_write_leaves_nothing(tmp_path):
-    def boom(tmp):
-        with open(tmp, "wb") as fh:
-            fh.write(b"partial")
-        raise RuntimeError("disk full")
-
-    with pytest.raises(RuntimeError, match="disk full"):
-        atomic_write(tmp_path / "f.exr", boom)
-    assert _files(tmp_path) == []
-
-
-def test_file_appearing_during_write_is_not_clobbered(tmp_path):
-    target = tmp_path / "f.exr"
-
-    def racing_save(tmp):
-        with open(tmp, "wb") as fh:
-            fh.write(b"new")
-        target.write_bytes(b"someone else")
-
-    with pytest.raises(FileExistsError):
-        atomic_write(target, racing_save)
-    assert target.read_bytes() == b"someone else"
-    assert _files(tmp_path) == ["f.exr"]
-
-
 def test_missing_folder(tmp_path):
-    with pytest.raises(NotADirectoryError, match="does not exist"):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
         write_exr(tmp_path / "nope" / "f.exr", _rgb())
-
-
-def test_read_only_folder(tmp_path, monkeypatch):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    real = os.access  # root ignores permission bits (CI runs as root): refuse writes there explicitly too
-    monkeypatch.setattr(os, "access", lambda p, m, *a, **k: False if m & os.W_OK and str(p).startswith(str(ro))
-                        else real(p, m, *a, **k))
-    try:
-        with pytest.raises(PermissionError, match="not writable"):
-            write_exr(ro / "f.exr", _rgb())
-    finally:
-        ro.chmod(0o700)
 
 
 @pytest.mark.parametrize("kwargs, match", [

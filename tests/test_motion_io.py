@@ -215,22 +215,6 @@ def test_wrong_shapes_and_foreign_files_rejected(tmp_path):
         assert "meta_json.npy" in z.namelist()
 
 
-def test_write_atomic_cleans_up_when_the_writer_fails(tmp_path):
-    from walker.motion import write_atomic
-
-    def boom(f):
-        f.write(b"half")
-        raise RuntimeError("disk on fire")
-
-    with pytest.raises(RuntimeError, match="disk on fire"):
-        write_atomic(tmp_path / "x.bin", boom)
-    assert os.listdir(tmp_path) == []
-    (tmp_path / "x.bin").write_bytes(b"old")
-    with pytest.raises(RuntimeError):
-        write_atomic(tmp_path / "x.bin", boom, overwrite=True)
-    assert (tmp_path / "x.bin").read_bytes() == b"old"
-
-
 def test_real_walk_round_trip(tmp_path):
     """A walker.walk result survives save/load; meta comes back as JSON would give it (tuples -> lists)."""
     from walker import HumanModel, walk

@@ -230,7 +230,7 @@ def test_pool_failure_records_every_file_it_wrote(motion, tmp_path):
     bad = dataclasses.replace(ok[0], path=str(tmp_path / "missing" / "b.exr"))
     jobs = ok[:2] + [bad] + ok[2:]
     results = [None] * len(jobs)
-    with pytest.raises(NotADirectoryError, match="does not exist"):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
         render_mod._run_pool(jobs, None, 2, results, None)
     assert results[2] is None
     on_disk = {p.name for p in tmp_path.glob("*.exr")}

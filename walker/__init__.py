@@ -4,7 +4,8 @@ Arms are 6R elbow manipulators, legs 6R dual-elbow manipulators (Denavit-Hartenb
 inverse kinematics); a task-level gait planner moves them. Pure NumPy: rendering lives in ``mitsuba_scenes``.
 """
 
-from .motion import JOINT_GROUPS, PARENTS, SEGMENTS, Motion
+from .skeleton import JOINT_GROUPS, PARENTS, SEGMENTS
+from .motion import Motion
 from .dh import ChainTrack, DHChain
 from .dual_elbow import DualElbowChain, dual_elbow
 from .elbow import ElbowChain, elbow

@@ -35,7 +35,7 @@ from ._geometry import mirror_frame, rot_x, rot_y, rot_z, translation
 from .validation import check_range, check_shape
 from .dual_elbow import dual_elbow
 from .elbow import elbow
-from .motion import SEGMENTS
+from .skeleton import SEGMENTS
 
 __all__ = ["HumanModel", "PROPORTIONS", "SIDES"]
 

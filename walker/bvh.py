@@ -31,7 +31,8 @@ import numpy as np
 
 from ._geometry import axis_rotations
 from .validation import check_range, check_shape
-from .motion import PARENTS, SEGMENTS, Motion, write_atomic
+from .files import write_atomic
+from .skeleton import PARENTS, SEGMENTS
 
 __all__ = ["EULER_ORDERS", "UNITS", "matrices_from_euler", "euler_from_matrices", "joint_positions",
            "bvh_text", "write_bvh"]
@@ -116,7 +117,7 @@ def euler_from_matrices(R, order: str = "ZXY") -> np.ndarray:
     return np.stack([first, mid, last], axis=-1)
 
 
-def joint_positions(motion: Motion) -> np.ndarray:
+def joint_positions(motion) -> np.ndarray:
     """(F, S, 3) world positions of the segments' joints, p_k = centers[k] + rotations[k] @ anchors[k], metres.
 
     Raises
@@ -197,7 +198,7 @@ def _clean(x: np.ndarray) -> np.ndarray:
     return np.round(x, _DECIMALS) + 0.0
 
 
-def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto",
+def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto",
              parents: Sequence[int] | None = None, frame_time_s: float | None = None) -> str:
     """The BVH file contents for ``motion`` (conventions in the module docstring).
 
@@ -315,7 +316,7 @@ def bvh_text(motion: Motion, *, unit: str = "m", up: str = "y", euler_order: str
     return "\n".join(lines) + "\n" + buf.getvalue()
 
 
-def write_bvh(motion: Motion, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",
+def write_bvh(motion, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",
               euler_order: str = "auto", parents: Sequence[int] | None = None,
               frame_time_s: float | None = None) -> Path:
     """Write :func:`bvh_text` of ``motion`` to ``path`` atomically; returns the path.

@@ -20,14 +20,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from .validation import as_float_array, check_range, check_shape, check_transform
+from .rate_control import ChainTrack, track
+from .validation import as_float_array, check_shape, check_transform
 
-__all__ = [
-    "TWO_PI", "LIMIT_TOL_RAD", "REACH_TOL", "AXIS_TOL_M", "ALIGNED_TOL", "wrap_angle", "link_transforms",
-    "fk_dh", "fk_all_dh", "jacobian_dh", "check_limits", "rotation_vector", "DHChain", "ChainTrack",
-]
+__all__ = ["LIMIT_TOL_RAD", "wrap_angle", "link_transforms", "DHChain", "ChainTrack"]
 
-TWO_PI = 2.0 * np.pi
+_TWO_PI = 2.0 * np.pi
 #: Tolerance (radians) used when testing joint values against limit windows.
 LIMIT_TOL_RAD = 1e-12
 
@@ -40,13 +38,13 @@ _FULL = np.array([[-np.pi, np.pi]] * 6)
 def wrap_angle(x):
     """Angles (radians, any shape) wrapped to (-pi, pi]."""
     x = np.asarray(x, dtype=np.float64)
-    return np.pi - np.mod(np.pi - x, TWO_PI)
+    return np.pi - np.mod(np.pi - x, _TWO_PI)
 
 
 def _angle_diff_sq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Sum over the last axis of squared wrapped differences a - b (radians^2); cheap form of wrap_angle."""
     d = a - b
-    d -= TWO_PI * np.rint(d * (1.0 / TWO_PI))
+    d -= _TWO_PI * np.rint(d * (1.0 / _TWO_PI))
     return np.einsum("...i,...i->...", d, d)
 
 
@@ -79,7 +77,7 @@ def link_transforms(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     return A
 
 
-def fk_all_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
+def _fk_all(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Frames 0..6 in the base, (..., 7, 4, 4); frame 0 is the identity."""
     A = link_transforms(dh, q)
     out = np.empty(q.shape[:-1] + (7, 4, 4), dtype=np.float64)
@@ -90,7 +88,7 @@ def fk_all_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def fk_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
+def _fk(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     """End-effector pose (..., 4, 4) in the base frame."""
     A = link_transforms(dh, q)
     T = A[..., 0, :, :]
@@ -99,9 +97,9 @@ def fk_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     return T
 
 
-def jacobian_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
+def _jacobian(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Geometric Jacobian (..., 6, 6) in the base frame: rows (v of the frame-6 origin; omega)."""
-    F = fk_all_dh(dh, q)
+    F = _fk_all(dh, q)
     z = F[..., :6, :3, 2]
     o = F[..., :6, :3, 3]
     p = F[..., 6, None, :3, 3]
@@ -111,7 +109,7 @@ def jacobian_dh(dh: np.ndarray, q: np.ndarray) -> np.ndarray:
     return J
 
 
-def check_limits(limits, name: str = "limits") -> np.ndarray:
+def _check_limits(limits, name: str = "limits") -> np.ndarray:
     """Validate joint-limit windows: (6, 2) radians, finite, lower <= upper, width <= 2 pi.
 
     ``None`` means no limits: [-pi, pi] for every joint. Returns a read-only float64 copy.
@@ -128,7 +126,7 @@ def check_limits(limits, name: str = "limits") -> np.ndarray:
         if bad.size:
             raise ValueError(f"{name} must have lower <= upper for every joint; joint {bad[0] + 1} has "
                              f"[{arr[bad[0], 0]:g}, {arr[bad[0], 1]:g}] rad")
-        wide = np.nonzero(arr[:, 1] - arr[:, 0] > TWO_PI + LIMIT_TOL_RAD)[0]
+        wide = np.nonzero(arr[:, 1] - arr[:, 0] > _TWO_PI + LIMIT_TOL_RAD)[0]
         if wide.size:
             raise ValueError(f"{name} windows must be at most 2 pi rad wide; joint {wide[0] + 1} spans "
                              f"{arr[wide[0], 1] - arr[wide[0], 0]:g} rad")
@@ -145,31 +143,6 @@ def _check_length(x, name: str) -> float:
     if not (np.isfinite(v) and v > 0.0):
         raise ValueError(f"{name} must be a positive finite length in metres (> 0 m), got {x!r}")
     return v
-
-
-@dataclass(frozen=True, eq=False)
-class ChainTrack:
-    """Result of ``chain.track``: a resolved-motion-rate (CLIK) run along a pose trajectory.
-
-    Attributes
-    ----------
-    q : (N, 6) joint values, radians, one row per pose of the path (row 0 is ``q0``).
-    qdot : (N, 6) commanded joint rates, rad/s (row k moves from q[k] to q[k+1]; the last row is zero).
-    damping : (N, 2) damping lambda (position block in m, orientation block) used at each step
-        (0 = exact inverse).
-    sigma_min : (N, 2) smallest singular value of the positional (m) and orientational 3x3 blocks.
-    position_error_m : (N,) distance between the tracked and the desired tool-frame origin, metres.
-    orientation_error_rad : (N,) rotation angle between the tracked and the desired tool frame, radians.
-    dt : time step, seconds.
-    """
-
-    q: np.ndarray
-    qdot: np.ndarray
-    damping: np.ndarray
-    sigma_min: np.ndarray
-    position_error_m: np.ndarray
-    orientation_error_rad: np.ndarray
-    dt: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,7 +168,7 @@ class DHChain:
     def __post_init__(self):
         for name in ("L1", "L2", "L3"):
             object.__setattr__(self, name, _check_length(getattr(self, name), name))
-        object.__setattr__(self, "limits", check_limits(self.limits, "limits"))
+        object.__setattr__(self, "limits", _check_limits(self.limits, "limits"))
 
     # ---- data -------------------------------------------------------------------------------------
     @property
@@ -227,11 +200,11 @@ class DHChain:
         ------
         ValueError naming ``q`` for a wrong shape or non-finite values.
         """
-        return fk_dh(self.dh, check_shape(q, (6,), "q"))
+        return _fk(self.dh, check_shape(q, (6,), "q"))
 
     def fk_all(self, q) -> np.ndarray:
         """Frames 0..6 in the base frame, (..., 7, 4, 4), for q (..., 6) radians; frame 0 is the identity."""
-        return fk_all_dh(self.dh, check_shape(q, (6,), "q"))
+        return _fk_all(self.dh, check_shape(q, (6,), "q"))
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian (..., 6, 6) in the base frame for q (..., 6) radians.
@@ -239,7 +212,7 @@ class DHChain:
         Rows 0..2: linear velocity of the frame-6 origin (m/s per rad/s); rows 3..5: angular velocity.
         Column i is [z_{i-1} x (p6 - o_{i-1}); z_{i-1}] with z, o from ``fk_all``.
         """
-        return jacobian_dh(self.dh, check_shape(q, (6,), "q"))
+        return _jacobian(self.dh, check_shape(q, (6,), "q"))
 
     def ik(self, T) -> np.ndarray:
         """All eight closed-form IK branches (..., 8, 6) of tool poses T (..., 4, 4); see the subclass."""
@@ -294,7 +267,7 @@ class DHChain:
         """The mirror-image limb: same DH table, limit windows mapped through q' = c - q."""
         lo = self.mirror_offsets - self.limits[:, 1]
         hi = self.mirror_offsets - self.limits[:, 0]
-        full = (self.limits[:, 1] - self.limits[:, 0]) >= TWO_PI - LIMIT_TOL_RAD
+        full = (self.limits[:, 1] - self.limits[:, 0]) >= _TWO_PI - LIMIT_TOL_RAD
         shift = wrap_angle(lo) - lo
         lim = np.stack([lo + shift, hi + shift], axis=-1)
         lim[full] = _FULL[full]
@@ -371,7 +344,7 @@ class DHChain:
 
     def _full_circle(self) -> np.ndarray:
         """(6,) bool: joints whose limit window is the full circle."""
-        return (self.limits[:, 1] - self.limits[:, 0]) >= TWO_PI - LIMIT_TOL_RAD
+        return (self.limits[:, 1] - self.limits[:, 0]) >= _TWO_PI - LIMIT_TOL_RAD
 
     def _admissible(self, Q: np.ndarray) -> np.ndarray:
         """(...,) bool for branches Q (..., 6): real (not NaN) and within the limits (only the joints with
@@ -408,6 +381,10 @@ class DHChain:
         """The decoupled task point (..., 3) of tool poses T (..., 4, 4)."""
         raise NotImplementedError
 
+    def _frames(self, q: np.ndarray) -> np.ndarray:
+        """Frames 0..6 (..., 7, 4, 4) of validated joints q (..., 6): ``fk_all`` without the checks."""
+        return _fk_all(self.dh, q)
+
     def track(self, T_path, q0, *, dt: float = 0.01, gain: float = 20.0,
               sigma_eps: tuple[float, float] = (0.04, 0.10),
               damping_max: tuple[float, float] = (0.04, 0.10), damped: bool = True) -> ChainTrack:
@@ -441,55 +418,8 @@ class DHChain:
         ------
         ValueError naming ``T_path``, ``q0``, ``dt``, ``gain``, ``sigma_eps`` or ``damping_max``.
         """
-        T_path = check_transform(T_path, "T_path")
-        if T_path.ndim != 3 or T_path.shape[0] < 2:
-            raise ValueError(f"T_path must have shape (N, 4, 4) with N >= 2, got {T_path.shape}")
-        q = check_shape(q0, (6,), "q0").copy()
-        if q.shape != (6,):
-            raise ValueError(f"q0 must have shape (6,), got {q.shape}")
-        dt = check_range(dt, 0.0, np.inf, "dt", unit="s", lo_open=True, hi_open=True)
-        gain = check_range(gain, 0.0, 1.0 / dt, "gain", unit="1/s (gain * dt <= 1)")
-        eps = [check_range(e, 0.0, np.inf, "sigma_eps", lo_open=True, hi_open=True)
-               for e in _pair(sigma_eps, "sigma_eps")]
-        lmax = [check_range(e, 0.0, np.inf, "damping_max", hi_open=True) for e in _pair(damping_max, "damping_max")]
-        N = T_path.shape[0]
-        dh = self.dh
-        pj, oj = list(self.position_joints), list(self.orientation_joints)
-        x_d = self._task_point_desired(T_path)                       # (N, 3)
-        R_d = T_path[:, :3, :3]
-        v_ff = np.zeros((N, 3))
-        w_ff = np.zeros((N, 3))
-        v_ff[:-1] = np.diff(x_d, axis=0) / dt
-        w_ff[:-1] = rotation_vector(R_d[1:] @ np.swapaxes(R_d[:-1], -1, -2)) / dt
-
-        qs = np.empty((N, 6))
-        qdot = np.zeros((N, 6))
-        lam = np.zeros((N, 2))
-        smin = np.zeros((N, 2))
-        e_p = np.empty(N)
-        e_o = np.empty(N)
-        for k in range(N):  # a rate controller is sequential in time
-            qs[k] = q
-            F = fk_all_dh(dh, q)
-            T = F[6]
-            x, Jp = self._task_point(F)
-            rot_err = rotation_vector(R_d[k] @ T[:3, :3].T)
-            e_p[k] = np.linalg.norm(T_path[k, :3, 3] - T[:3, 3])
-            e_o[k] = np.linalg.norm(rot_err)
-            Z = F[:6, :3, 2].T                                       # joint axes z0..z5 as columns
-            smin[k, 0] = np.linalg.svd(Jp, compute_uv=False)[-1]
-            smin[k, 1] = np.linalg.svd(Z[:, oj], compute_uv=False)[-1]
-            if k == N - 1:
-                break
-            v = v_ff[k] + gain * (x_d[k] - x)
-            qd_p, lam[k, 0], _ = _dls(Jp, v, eps[0], lmax[0], damped)
-            w = w_ff[k] + gain * rot_err - Z[:, pj] @ qd_p
-            qd_o, lam[k, 1], _ = _dls(Z[:, oj], w, eps[1], lmax[1], damped)
-            qdot[k, pj] = qd_p
-            qdot[k, oj] = qd_o
-            q = q + dt * qdot[k]
-        return ChainTrack(q=qs, qdot=qdot, damping=lam, sigma_min=smin, position_error_m=e_p,
-                          orientation_error_rad=e_o, dt=dt)
+        return track(self, T_path, q0, dt=dt, gain=gain, sigma_eps=sigma_eps, damping_max=damping_max,
+                     damped=damped)
 
     # ---- printing ---------------------------------------------------------------------------------
     def __str__(self) -> str:
@@ -515,7 +445,7 @@ class DHChain:
 def _rel_to_window(q: np.ndarray, lo: np.ndarray) -> np.ndarray:
     """Angle of q past the window start lo, in [-tol, 2 pi - tol) (tol = LIMIT_TOL_RAD); NaN stays NaN."""
     x = q - lo + LIMIT_TOL_RAD
-    return x - TWO_PI * np.floor(x * (1.0 / TWO_PI)) - LIMIT_TOL_RAD
+    return x - _TWO_PI * np.floor(x * (1.0 / _TWO_PI)) - LIMIT_TOL_RAD
 
 
 def _successors(prev: np.ndarray, nxt: np.ndarray, adm_n: np.ndarray, chunk: int = 256) -> np.ndarray:
@@ -533,7 +463,7 @@ def _successors(prev: np.ndarray, nxt: np.ndarray, adm_n: np.ndarray, chunk: int
         D = np.zeros((min(e, prev.shape[0]) - s, 8, 8))
         for j in range(6):
             d = X[j, s:e, None, :] - P[j, s:e, :, None]         # d[k, i, j']: branch i before, j' after
-            d -= TWO_PI * np.rint(d * (1.0 / TWO_PI))
+            d -= _TWO_PI * np.rint(d * (1.0 / _TWO_PI))
             d *= d
             D += d
         out[s:e] = np.argmin(np.where(adm_n[s:e, None, :], D, np.inf), axis=-1)
@@ -544,118 +474,3 @@ def _nearest_admissible(Qn: np.ndarray, adm_n: np.ndarray, ref: np.ndarray) -> n
     """Index of the admissible branch of Qn (..., 8, 6) nearest ref (..., 6)."""
     d = _angle_diff_sq(Qn, ref[..., None, :])
     return np.argmin(np.where(adm_n, d, np.inf), axis=-1)
-
-
-# ---- closed-form pieces shared by the elbow and dual-elbow solvers -------------------------------------
-#: |cos| of the elbow/knee angle may exceed 1 by this much from rounding at full reach before a pose is
-#: declared unreachable (1e-12 in cos is ~1e-13 m of position at human limb lengths).
-REACH_TOL = 1e-12
-#: A decoupled point closer than this (metres) to the axis it must be rotated about counts as on the axis
-#: (the angle is then set by convention; the pose error this causes is below this distance).
-AXIS_TOL_M = 1e-12
-#: Below this |sin| of the middle angle, the outer two axes of a Z-X-Z-X-Z triple are treated as aligned.
-ALIGNED_TOL = 1e-12
-
-
-def wrap_near(x: np.ndarray) -> np.ndarray:
-    """``wrap_angle`` for x in (-3 pi, 3 pi] (sums of two wrapped angles); cheaper than np.mod."""
-    return np.where(x > np.pi, x - TWO_PI, np.where(x <= -np.pi, x + TWO_PI, x))
-
-
-def flip_pi(x: np.ndarray) -> np.ndarray:
-    """x + pi wrapped to (-pi, pi], for x in (-pi, pi]."""
-    return np.where(x > 0.0, x - np.pi, x + np.pi)
-
-
-def decompose_zpzpz(m00, m10, m20, m02, m12, m22):
-    """Angles (a, b, c) with M = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2) Rz(c), the solution with sin b >= 0.
-
-    Takes the first and third columns of M (broadcast arrays). The other solution is the flip
-    (a + pi, -b, c + pi). Third column of M = (-cos a sin b, -sin a sin b, -cos b). Where sin b ~ 0 (outer
-    axes aligned; only a -+ c is determined) a = 0 by convention. c comes from the residual rotation
-    X(a, b)^T M = Rz(c), so the product reproduces M to rounding even when sin b is small.
-    """
-    n = np.hypot(m02, m12)
-    b = np.arctan2(n, -m22)
-    big = n > ALIGNED_TOL
-    safe = np.where(big, n, 1.0)
-    ca = np.where(big, -m02 / safe, 1.0)
-    sa = np.where(big, -m12 / safe, 0.0)
-    a = np.arctan2(sa, ca)
-    cb, sb = -m22, n
-    # X = Rz(a) Rx(-pi/2) Rz(b) Rx(-pi/2): col0 = (ca cb, sa cb, -sb), col1 = (sa, -ca, 0).
-    n00 = cb * (ca * m00 + sa * m10) - sb * m20
-    n10 = sa * m00 - ca * m10
-    return a, b, np.arctan2(n10, n00)
-
-
-def assemble_branches(cols, out: np.ndarray) -> None:
-    """Write six joint arrays, each broadcastable to (2, 2, 2, n) = (s, e, w, pose), into out (n, 8, 6).
-
-    Branch index 4 s + 2 e + w. Values of -pi (atan2 of a negative zero) are mapped to pi.
-    """
-    n = out.shape[0]
-    G = np.empty((6, 2, 2, 2, n))
-    for k, c in enumerate(cols):
-        G[k] = np.where(c <= -np.pi, c + TWO_PI, c)
-    out[...] = G.reshape(6, 8, n).transpose(2, 1, 0)
-
-
-def pose_columns(T: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The 12 entries r00 r01 r02 px r10 r11 r12 py r20 r21 r22 pz of poses T (n, 4, 4), each a contiguous (n,)."""
-    return tuple(np.ascontiguousarray(T.reshape(T.shape[0], 16)[:, :12].T))
-
-
-def unit_or_x(x: np.ndarray, y: np.ndarray, norm: np.ndarray, tol: float):
-    """(x, y) / norm, or (1, 0) where norm <= tol (the angle convention on a singular axis)."""
-    small = norm <= tol
-    inv = 1.0 / np.where(small, 1.0, norm)
-    return np.where(small, 1.0, x * inv), np.where(small, 0.0, y * inv)
-
-
-def elbow_angle(dist2: np.ndarray, L1: float, L2: float):
-    """(cos, sin >= 0) of the relative angle of two links L1, L2 whose far ends are sqrt(dist2) apart.
-
-    The sine comes from the product form sqrt((d^2 - (L1 - L2)^2) ((L1 + L2)^2 - d^2)) / (2 L1 L2) rather
-    than sqrt(1 - cos^2), so it stays accurate when the limb is almost folded (d ~ |L1 - L2|). NaN where the
-    distance is outside [|L1 - L2|, L1 + L2] beyond ``REACH_TOL`` in the cosine (never clamped further).
-    """
-    k = 1.0 / (2.0 * L1 * L2)
-    c = (dist2 - L1 * L1 - L2 * L2) * k
-    ok = np.abs(c) <= 1.0 + REACH_TOL
-    prod = (dist2 - (L1 - L2) ** 2) * ((L1 + L2) ** 2 - dist2)
-    c = np.where(ok, np.clip(c, -1.0, 1.0), np.nan)
-    s = np.sqrt(np.maximum(prod, 0.0)) * k + 0.0 * c
-    return c, s
-
-
-def rotation_vector(R: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) (axis times angle, radians) of rotation matrices R (..., 3, 3).
-
-    Accurate for angles well below pi (used for small tracking errors and per-step rotations).
-    """
-    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                        R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    s = np.linalg.norm(v, axis=-1)
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
-    ang = np.arctan2(s, c)
-    scale = np.where(s > 1e-12, ang / np.where(s > 1e-12, s, 1.0), 1.0)
-    return v * scale[..., None]
-
-
-def _pair(x, name: str):
-    try:
-        a, b = x
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a pair (position, orientation), got {x!r}") from exc
-    return a, b
-
-
-def _dls(J: np.ndarray, v: np.ndarray, eps: float, lam_max: float, damped: bool):
-    """Damped least-squares solution of J x = v with variable damping; returns (x, lambda, sigma_min)."""
-    U, S, Vt = np.linalg.svd(J)
-    smin = S[-1]
-    lam2 = (1.0 - (smin / eps) ** 2) * lam_max ** 2 if (damped and smin < eps) else 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x = Vt.T @ ((S / (S * S + lam2)) * (U.T @ v))
-    return x, np.sqrt(lam2), smin

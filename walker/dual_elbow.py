@@ -12,9 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._closed_form import (AXIS_TOL_M, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, pose_columns,
+                           unit_or_x, wrap_near)
+from .dh import DHChain
 from .validation import check_shape
-from .dh import (AXIS_TOL_M, DHChain, assemble_branches, decompose_zpzpz, elbow_angle, flip_pi, pose_columns,
-                 unit_or_x, wrap_near)
 
 __all__ = ["DualElbowChain", "dual_elbow"]
 

@@ -7,37 +7,17 @@ times in seconds.
 from __future__ import annotations
 
 import json
-import os
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Mapping
 
 import numpy as np
 
+from .bvh import write_bvh
+from .files import write_atomic
+from .skeleton import JOINT_GROUPS, PARENTS, SEGMENTS
+
 __all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "Motion"]
-
-#: The 16 ellipsoids of Section 5, in array order.
-SEGMENTS: tuple[str, ...] = (
-    "head", "chest", "back", "waist",
-    "right_upper_arm", "right_forearm", "right_hand",
-    "left_upper_arm", "left_forearm", "left_hand",
-    "right_thigh", "right_shank", "right_foot",
-    "left_thigh", "left_shank", "left_foot",
-)
-
-#: Parent of each segment in the kinematic tree (index into SEGMENTS, -1 for the root, the waist).
-PARENTS: tuple[int, ...] = (
-    2, 3, 1, -1,
-    2, 4, 5,
-    2, 7, 8,
-    3, 10, 11,
-    3, 13, 14,
-)
-
-#: Keys of ``Motion.joints``: the six subsystems of Section 3.1.
-JOINT_GROUPS: tuple[str, ...] = ("right_leg", "left_leg", "right_arm", "left_arm", "body", "head")
-
 
 def _rotation_check(R: np.ndarray) -> tuple[float, np.ndarray]:
     """(max |R^T R - I|, det R) for rotations (..., 3, 3), from the columns' dot products (cheap on many)."""
@@ -213,8 +193,6 @@ class Motion:
 
         See :func:`walker.bvh.write_bvh` for the skeleton, channels, units and axis conventions.
         """
-        from .bvh import write_bvh
-
         return write_bvh(self, path, overwrite=overwrite, unit=unit, up=up, euler_order=euler_order,
                          parents=parents, frame_time_s=frame_time_s)
 
@@ -237,47 +215,3 @@ def _meta_to_json(meta: Mapping[str, object]) -> str:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"meta values must be JSON-serialisable (numbers, strings, lists, dicts), "
                          f"got {exc}") from exc
-
-
-def write_atomic(path, write: Callable, *, overwrite: bool = False, mode: str = "wb") -> Path:
-    """Call ``write(file)`` on a temporary file next to ``path``, then move it to ``path``.
-
-    The file appears complete or not at all. With ``overwrite=False`` an existing ``path`` is never
-    replaced (the final move is a hard link, which fails if the name exists).
-
-    Raises
-    ------
-    FileExistsError
-        ``path`` exists and ``overwrite`` is False.
-    FileNotFoundError
-        The folder of ``path`` does not exist.
-    """
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(f"folder {str(folder)!r} of path {str(path)!r} does not exist")
-    tmp = folder / f".{path.name}.{uuid.uuid4().hex}.tmp"
-    # os.open (not mkstemp) so the file gets the usual umask-based permissions, not 0600.
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            try:
-                os.link(tmp, path)
-            except FileExistsError:
-                raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it") from None
-            except OSError:
-                if path.exists():
-                    raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
-                os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path

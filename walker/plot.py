@@ -14,7 +14,8 @@ import numpy as np
 from .validation import check_int, check_range
 from .dual_elbow import DualElbowChain
 from .elbow import ElbowChain
-from .motion import Motion, write_atomic
+from .files import check_target, write_atomic
+from .motion import Motion
 
 __all__ = ["FORMATS", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles"]
 
@@ -149,8 +150,7 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
         fmt = FORMATS.get(path.suffix.lower())
         if fmt is None:
             raise ValueError(f"path must end in one of {', '.join(FORMATS)}, got {str(path)!r}")
-        if path.exists() and not overwrite:
-            raise FileExistsError(f"path {str(path)!r} exists; pass overwrite=True to replace it")
+        check_target(path, overwrite)
     dpi = check_int(dpi, 10, "dpi", hi=1200)
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg

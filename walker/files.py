@@ -1,0 +1,117 @@
+"""Output files written whole or not at all, and only where the caller allowed it: the project's one writer.
+
+:func:`write_atomic` writes to a temporary file in the target's folder (created with the usual permissions,
+0666 less the umask), flushes it to disk, then moves it into place, so a reader sees the old file or the new
+one, never a part. Without ``overwrite`` an existing file is never replaced, not even one that appears while
+the new one is written (the final move is a hard link, which fails if the name exists). With ``overwrite``
+only a regular file is replaced: never a folder, a device, a FIFO, a socket or a symbolic link. A failed
+write leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import uuid
+from pathlib import Path
+from typing import Callable
+
+__all__ = ["check_target", "write_atomic"]
+
+
+def _exists_message(path: Path) -> str:
+    return f"{str(path)!r} already exists; pass overwrite=True (CLI: --overwrite) to replace it"
+
+
+def check_target(path, overwrite: bool = False) -> Path:
+    """``path`` as a Path, if a file can be written there; raise otherwise.
+
+    Raises
+    ------
+    FileNotFoundError
+        The folder of ``path`` does not exist.
+    NotADirectoryError
+        The folder of ``path`` is not a folder.
+    PermissionError
+        The folder is not writable.
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
+    IsADirectoryError
+        ``path`` is a folder.
+    ValueError
+        ``path`` exists but is not a regular file (a device, FIFO, socket or symbolic link).
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.exists():
+        raise FileNotFoundError(f"folder {str(folder)!r} of {str(path)!r} does not exist")
+    if not folder.is_dir():
+        raise NotADirectoryError(f"{str(folder)!r} (the folder of {str(path)!r}) is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(f"output folder {str(folder)!r} is not writable")
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return path
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(f"{str(path)!r} is a folder; cannot write a file there")
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"{str(path)!r} exists and is not a regular file (a device, FIFO, socket or link): "
+                         "only regular files are replaced")
+    if not overwrite:
+        raise FileExistsError(_exists_message(path))
+    return path
+
+
+def write_atomic(path, write: Callable, *, overwrite: bool = False, to_path: bool = False) -> Path:
+    """Call ``write`` on a temporary file next to ``path``, then move the finished file to ``path``.
+
+    Parameters
+    ----------
+    path : the file to write (str or Path).
+    write : called with the temporary file open for binary writing (``BinaryIO``), or with ``to_path`` with
+        the temporary file's name (str) for writers that open files themselves (OpenEXR).
+    overwrite : replace an existing regular file.
+
+    Returns
+    -------
+    The Path written. Raises what :func:`check_target` raises, and whatever ``write`` raises (after removing
+    the temporary file).
+    """
+    path = check_target(path, overwrite)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        if to_path:
+            os.close(fd)
+            write(str(tmp))
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        else:
+            with os.fdopen(fd, "wb") as f:
+                write(f)
+                f.flush()
+                os.fsync(f.fileno())
+        _publish(tmp, path, overwrite)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _publish(tmp: Path, path: Path, overwrite: bool) -> None:
+    """Move the finished ``tmp`` to ``path`` atomically; without ``overwrite`` never clobber a file."""
+    if overwrite:
+        check_target(path, overwrite=True)  # still a regular file (or gone) just before the move
+        os.replace(tmp, path)
+        return
+    try:
+        os.link(tmp, path)  # atomic and fails if path exists, unlike os.replace
+    except FileExistsError:
+        raise FileExistsError(_exists_message(path)) from None
+    except OSError:  # a file system without hard links
+        if os.path.lexists(path):
+            raise FileExistsError(_exists_message(path)) from None
+        os.replace(tmp, path)

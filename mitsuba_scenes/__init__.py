@@ -15,7 +15,7 @@ __all__ = ["scene_dict", "figure_shapes", "describe", "Camera", "FrameScene", "F
 # public name -> (module, attribute or None for the module itself)
 _LAZY = {
     "describe": (".scene", "describe"),
-    "Camera": (".scene", "Camera"),
+    "Camera": (".cameras", "Camera"),
     "FrameScene": (".scene", "FrameScene"),
     "Floor": (".scene", "Floor"),
     "reference": (".reference", None),

@@ -18,12 +18,104 @@ from typing import Mapping
 
 import numpy as np
 
-from walker.validation import check_range
+from walker.validation import check_int, check_range, check_shape, check_vector3
 
-from .scene import Camera
+__all__ = ["Camera", "MAX_IMAGE_SIDE", "ViewSpec", "VIEWS", "CAMERA_OPTIONS", "DEFAULT_FOV_DEG", "DEFAULT_FILL",
+           "walk_direction", "figure_height", "figure_bounds", "view_camera", "camera_for", "floor_extent"]
 
-__all__ = ["ViewSpec", "VIEWS", "CAMERA_OPTIONS", "DEFAULT_FOV_DEG", "DEFAULT_FILL", "walk_direction",
-           "figure_height", "figure_bounds", "view_camera", "camera_for", "floor_extent"]
+#: Largest image width or height, pixels.
+MAX_IMAGE_SIDE = 16384
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """A pinhole camera in {W}, Mitsuba ``perspective`` conventions (Mitsuba 3's ``perspective`` sensor, src/sensors/perspective.cpp).
+
+    Attributes
+    ----------
+    eye, target, up : (3,) metres in {W}; the view direction is ``target - eye``; ``up`` must not be parallel to it.
+    fov_deg : horizontal field of view in degrees, in (0, 180) (Mitsuba ``fov_axis='x'``).
+    width, height : image size in pixels, in [1, 16384].
+    near_clip : metres > 0; ray origins are moved to the near plane ``o' = eye + d * near_clip / (d . f)``.
+
+    Raises
+    ------
+    ValueError
+        naming the field, for bad shapes, ranges, a zero view direction or ``up`` parallel to it.
+    """
+
+    eye: np.ndarray
+    target: np.ndarray
+    up: np.ndarray
+    fov_deg: float
+    width: int
+    height: int
+    near_clip: float = 0.01
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "eye", check_vector3(self.eye, "eye"))
+        set_(self, "target", check_vector3(self.target, "target"))
+        set_(self, "up", check_vector3(self.up, "up"))
+        set_(self, "fov_deg", check_range(self.fov_deg, 0.0, 180.0, "fov_deg", unit="degrees",
+                                          lo_open=True, hi_open=True))
+        set_(self, "width", check_int(self.width, 1, "width", MAX_IMAGE_SIDE))
+        set_(self, "height", check_int(self.height, 1, "height", MAX_IMAGE_SIDE))
+        set_(self, "near_clip", check_range(self.near_clip, 0.0, 1e3, "near_clip", unit="m", lo_open=True))
+        fwd = self.target - self.eye
+        if np.linalg.norm(fwd) < 1e-9:
+            raise ValueError("target must differ from eye (zero view direction)")
+        f = fwd / np.linalg.norm(fwd)
+        if np.linalg.norm(self.up) < 1e-12 or np.linalg.norm(np.cross(f, self.up)) < 1e-9 * np.linalg.norm(self.up):
+            raise ValueError("up must be non-zero and not parallel to the view direction target - eye")
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Unit (forward f, right r, image-up v) in {W}: f = (t-o)/|t-o|, r = f x up normalised, v = r x f."""
+        f = self.target - self.eye
+        f = f / np.linalg.norm(f)
+        r = np.cross(f, self.up)
+        r = r / np.linalg.norm(r)
+        return f, r, np.cross(r, f)
+
+    def tan_half_fov(self) -> tuple[float, float]:
+        """(tx, ty): tangents of the horizontal and vertical half field of view (square pixels)."""
+        tx = math.tan(math.radians(self.fov_deg) / 2.0)
+        return tx, tx * self.height / self.width
+
+    def pixel_directions(self, i, j) -> np.ndarray:
+        """Unit ray directions (..., 3) in {W} through the centre of pixel (column ``i``, row ``j``), row 0 = top.
+
+        d = normalize(f + (2a - 1) tx r + (1 - 2b) ty v), a = (i + 0.5)/W, b = (j + 0.5)/H (Mitsuba 3's ``perspective`` sensor, src/sensors/perspective.cpp).
+        ``i``, ``j`` broadcast; fractional values address points inside a pixel.
+        """
+        f, r, v = self.basis()
+        tx, ty = self.tan_half_fov()
+        a = (np.asarray(i, dtype=np.float64) + 0.5) / self.width
+        b = (np.asarray(j, dtype=np.float64) + 0.5) / self.height
+        d = (f + ((2.0 * a - 1.0) * tx)[..., None] * r + ((1.0 - 2.0 * b) * ty)[..., None] * v)
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def rays(self) -> np.ndarray:
+        """(height, width, 3) unit directions through every pixel centre, row 0 = top; origin :attr:`eye`."""
+        j, i = np.meshgrid(np.arange(self.height), np.arange(self.width), indexing="ij")
+        return self.pixel_directions(i, j)
+
+    def project(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """Project points (..., 3) of {W} to continuous pixel coordinates.
+
+        Returns ``(xy, depth)``: xy (..., 2) = (column, row) in pixels with pixel (i, j) covering
+        [i, i+1) x [j, j+1) (its centre at i + 0.5); depth (...,) metres along the optical axis f
+        (<= 0 behind the eye, where xy is meaningless).
+        """
+        p = check_shape(points, (3,), "points") - self.eye
+        f, r, v = self.basis()
+        tx, ty = self.tan_half_fov()
+        z = p @ f
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = ((p @ r) / z / tx + 1.0) / 2.0
+            b = (1.0 - (p @ v) / z / ty) / 2.0
+        return np.stack([a * self.width, b * self.height], axis=-1), z
+
 
 
 @dataclass(frozen=True)

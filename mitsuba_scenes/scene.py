@@ -19,9 +19,13 @@ from typing import Mapping
 
 import numpy as np
 
-from walker.validation import check_int, check_range, check_shape
+from walker.motion import Motion
+from walker.validation import check_int, check_range, check_shape, check_vector3
 
-__all__ = ["Camera", "Floor", "FrameScene", "DEFAULT_COLORS", "FLOOR_COLOR", "OPTIONS", "describe"]
+from . import cameras
+from .cameras import MAX_IMAGE_SIDE, Camera
+
+__all__ = ["Floor", "FrameScene", "DEFAULT_COLORS", "FLOOR_COLOR", "OPTIONS", "describe"]
 
 _SKIN = (0.61, 0.38, 0.27)
 _SHIRT = (0.12, 0.26, 0.55)
@@ -44,14 +48,6 @@ FLOOR_COLOR: tuple[float, float, float] = (0.45, 0.45, 0.42)
 #: Albedo used for a segment name missing from ``DEFAULT_COLORS`` (a Motion with other segments).
 _FALLBACK_COLOR = (0.5, 0.5, 0.5)
 
-_MAX_PIXELS = 16384
-
-
-def _vec3(x, name: str) -> np.ndarray:
-    arr = check_shape(x, (3,), name)
-    if arr.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
-    return arr.copy()
 
 
 def _rgb(x, name: str, *, lo: float = 0.0, hi: float = 1.0) -> np.ndarray:
@@ -66,96 +62,6 @@ def _rgb(x, name: str, *, lo: float = 0.0, hi: float = 1.0) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Camera:
-    """A pinhole camera in {W}, Mitsuba ``perspective`` conventions (notes section 4).
-
-    Attributes
-    ----------
-    eye, target, up : (3,) metres in {W}; the view direction is ``target - eye``; ``up`` must not be parallel to it.
-    fov_deg : horizontal field of view in degrees, in (0, 180) (Mitsuba ``fov_axis='x'``).
-    width, height : image size in pixels, in [1, 16384].
-    near_clip : metres > 0; ray origins are moved to the near plane ``o' = eye + d * near_clip / (d . f)``.
-
-    Raises
-    ------
-    ValueError
-        naming the field, for bad shapes, ranges, a zero view direction or ``up`` parallel to it.
-    """
-
-    eye: np.ndarray
-    target: np.ndarray
-    up: np.ndarray
-    fov_deg: float
-    width: int
-    height: int
-    near_clip: float = 0.01
-
-    def __post_init__(self):
-        set_ = object.__setattr__
-        set_(self, "eye", _vec3(self.eye, "eye"))
-        set_(self, "target", _vec3(self.target, "target"))
-        set_(self, "up", _vec3(self.up, "up"))
-        set_(self, "fov_deg", check_range(self.fov_deg, 0.0, 180.0, "fov_deg", unit="degrees",
-                                          lo_open=True, hi_open=True))
-        set_(self, "width", check_int(self.width, 1, "width", _MAX_PIXELS))
-        set_(self, "height", check_int(self.height, 1, "height", _MAX_PIXELS))
-        set_(self, "near_clip", check_range(self.near_clip, 0.0, 1e3, "near_clip", unit="m", lo_open=True))
-        fwd = self.target - self.eye
-        if np.linalg.norm(fwd) < 1e-9:
-            raise ValueError("target must differ from eye (zero view direction)")
-        f = fwd / np.linalg.norm(fwd)
-        if np.linalg.norm(self.up) < 1e-12 or np.linalg.norm(np.cross(f, self.up)) < 1e-9 * np.linalg.norm(self.up):
-            raise ValueError("up must be non-zero and not parallel to the view direction target - eye")
-
-    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Unit (forward f, right r, image-up v) in {W}: f = (t-o)/|t-o|, r = f x up normalised, v = r x f."""
-        f = self.target - self.eye
-        f = f / np.linalg.norm(f)
-        r = np.cross(f, self.up)
-        r = r / np.linalg.norm(r)
-        return f, r, np.cross(r, f)
-
-    def tan_half_fov(self) -> tuple[float, float]:
-        """(tx, ty): tangents of the horizontal and vertical half field of view (square pixels)."""
-        tx = math.tan(math.radians(self.fov_deg) / 2.0)
-        return tx, tx * self.height / self.width
-
-    def pixel_directions(self, i, j) -> np.ndarray:
-        """Unit ray directions (..., 3) in {W} through the centre of pixel (column ``i``, row ``j``), row 0 = top.
-
-        d = normalize(f + (2a - 1) tx r + (1 - 2b) ty v), a = (i + 0.5)/W, b = (j + 0.5)/H (notes section 4).
-        ``i``, ``j`` broadcast; fractional values address points inside a pixel.
-        """
-        f, r, v = self.basis()
-        tx, ty = self.tan_half_fov()
-        a = (np.asarray(i, dtype=np.float64) + 0.5) / self.width
-        b = (np.asarray(j, dtype=np.float64) + 0.5) / self.height
-        d = (f + ((2.0 * a - 1.0) * tx)[..., None] * r + ((1.0 - 2.0 * b) * ty)[..., None] * v)
-        return d / np.linalg.norm(d, axis=-1, keepdims=True)
-
-    def rays(self) -> np.ndarray:
-        """(height, width, 3) unit directions through every pixel centre, row 0 = top; origin :attr:`eye`."""
-        j, i = np.meshgrid(np.arange(self.height), np.arange(self.width), indexing="ij")
-        return self.pixel_directions(i, j)
-
-    def project(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """Project points (..., 3) of {W} to continuous pixel coordinates.
-
-        Returns ``(xy, depth)``: xy (..., 2) = (column, row) in pixels with pixel (i, j) covering
-        [i, i+1) x [j, j+1) (its centre at i + 0.5); depth (...,) metres along the optical axis f
-        (<= 0 behind the eye, where xy is meaningless).
-        """
-        p = check_shape(points, (3,), "points") - self.eye
-        f, r, v = self.basis()
-        tx, ty = self.tan_half_fov()
-        z = p @ f
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a = ((p @ r) / z / tx + 1.0) / 2.0
-            b = (1.0 - (p @ v) / z / ty) / 2.0
-        return np.stack([a * self.width, b * self.height], axis=-1), z
-
-
-@dataclass(frozen=True, eq=False)
 class Floor:
     """A square diffuse floor at z = 0 in {W}: |x - cx| <= half_size_m, |y - cy| <= half_size_m, normal +z."""
 
@@ -166,7 +72,7 @@ class Floor:
     def __post_init__(self):
         object.__setattr__(self, "half_size_m", check_range(self.half_size_m, 0.0, 1e6, "half_size_m", unit="m",
                                                             lo_open=True))
-        c = _vec3(self.center, "center")
+        c = check_vector3(self.center, "center")
         if c[2] != 0.0:
             raise ValueError(f"center must lie on the floor z = 0, got z = {c[2]!r}")
         object.__setattr__(self, "center", c)
@@ -225,7 +131,7 @@ class FrameScene:
             raise ValueError("colors must be linear RGB albedos in [0, 1]")
         if not isinstance(self.camera, Camera):
             raise ValueError(f"camera must be a Camera, got {type(self.camera).__name__}")
-        set_(self, "light_position", _vec3(self.light_position, "light_position"))
+        set_(self, "light_position", check_vector3(self.light_position, "light_position"))
         set_(self, "light_intensity", _rgb(self.light_intensity, "light_intensity", hi=np.inf))
         if self.floor is not None and not isinstance(self.floor, Floor):
             raise ValueError(f"floor must be a Floor or None, got {type(self.floor).__name__}")
@@ -302,10 +208,6 @@ def describe(motion, frame: int, view="45", width: int = 640, height: int = 480,
     ValueError
         naming the parameter: unknown view or option, bad size, frame out of range, bad colour.
     """
-    from walker import Motion
-
-    from . import cameras
-
     if not isinstance(motion, Motion):
         raise ValueError(f"motion must be a walker.Motion, got {type(motion).__name__}")
     if not isinstance(floor, (bool, np.bool_)):
@@ -316,8 +218,8 @@ def describe(motion, frame: int, view="45", width: int = 640, height: int = 480,
     if unknown:
         raise ValueError(f"unknown option(s) {unknown}; allowed options: {', '.join(OPTIONS)}")
     frame = check_int(frame, 0, "frame", motion.n_frames - 1)
-    width = check_int(width, 1, "width", _MAX_PIXELS)
-    height = check_int(height, 1, "height", _MAX_PIXELS)
+    width = check_int(width, 1, "width", MAX_IMAGE_SIDE)
+    height = check_int(height, 1, "height", MAX_IMAGE_SIDE)
     cam_opts = {k: options[k] for k in cameras.CAMERA_OPTIONS if k in options}
     camera, view_name = cameras.camera_for(motion, frame, view, width, height, **cam_opts)
 

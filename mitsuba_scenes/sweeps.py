@@ -37,6 +37,8 @@ import numpy as np
 
 from walker.validation import check_int, check_range
 
+from .cameras import VIEWS, Camera
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on 3.10 only
@@ -60,9 +62,6 @@ def _frames(value, name: str) -> int | None:
 
 def _check_view(view, name: str):
     """A view name (str), a scene.Camera, or an (eye, target, up, fov_deg) tuple, checked cheaply."""
-    from .cameras import VIEWS
-    from .scene import Camera
-
     if isinstance(view, Camera):
         return view
     if isinstance(view, str):

@@ -7,7 +7,8 @@ import pytest
 
 from _render_helpers import synthetic_walk, short_walk
 from mitsuba_scenes.cameras import VIEWS, figure_bounds, figure_height, view_camera, walk_direction
-from mitsuba_scenes.scene import Camera, describe
+from mitsuba_scenes.cameras import Camera
+from mitsuba_scenes.scene import describe
 
 
 def _ground_angle_deg(camera: Camera, direction: np.ndarray) -> float:

@@ -8,7 +8,7 @@ import OpenEXR
 import pytest
 
 from mitsuba_scenes.exr import COMPRESSIONS, camera_attributes, read_exr, write_exr
-from mitsuba_scenes.scene import Camera
+from mitsuba_scenes.cameras import Camera
 
 
 def _rgb(h=12, w=17, seed=0):

@@ -9,7 +9,8 @@ import pytest
 
 from _render_helpers import short_walk
 from mitsuba_scenes import reference
-from mitsuba_scenes.scene import Camera, Floor, FrameScene, describe
+from mitsuba_scenes.cameras import Camera
+from mitsuba_scenes.scene import Floor, FrameScene, describe
 
 
 def _scene(centers, semi_axes, rotations=None, *, camera, light=None, intensity=10.0, floor=None, colors=None):
@@ -142,7 +143,7 @@ def test_walk_frame_ids_and_outputs():
 def test_reference_does_not_import_mitsuba():
     code = ("import sys, walker\n"
             "from mitsuba_scenes import reference, describe\n"
-            "from mitsuba_scenes.scene import Camera, FrameScene\n"
+            "from mitsuba_scenes.cameras import Camera\nfrom mitsuba_scenes.scene import FrameScene\n"
             "import numpy as np\n"
             "cam = Camera((0, 0, 0), (1, 0, 0), (0, 0, 1), 40.0, 8, 6)\n"
             "s = FrameScene(('a',), np.array([[3.0, 0, 0]]), np.array([[0.5, 0.5, 0.5]]), np.eye(3)[None],\n"

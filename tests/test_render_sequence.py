@@ -238,7 +238,7 @@ def test_pool_failure_records_every_file_it_wrote(motion, tmp_path):
 
 
 def test_explicit_camera_views_and_one_image_size(motion, tmp_path):
-    from mitsuba_scenes.scene import Camera
+    from mitsuba_scenes.cameras import Camera
 
     cam = Camera([4.0, -3.0, 1.5], [0.5, 0.0, 0.9], [0, 0, 1], 45.0, 40, 30)
     files = render_sequence(motion, tmp_path / "a", cam, frames=[0, 1], workers=1, progress=False)

@@ -10,7 +10,8 @@ import pytest
 
 from _render_helpers import short_walk
 from mitsuba_scenes.cameras import walk_direction
-from mitsuba_scenes.scene import DEFAULT_COLORS, FLOOR_COLOR, Camera, Floor, FrameScene, describe
+from mitsuba_scenes.cameras import Camera
+from mitsuba_scenes.scene import DEFAULT_COLORS, FLOOR_COLOR, Floor, FrameScene, describe
 from walker import SEGMENTS
 
 

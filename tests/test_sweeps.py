@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from mitsuba_scenes import cameras
-from mitsuba_scenes.scene import Camera, describe
+from mitsuba_scenes.cameras import Camera
+from mitsuba_scenes.scene import describe
 from mitsuba_scenes.sweeps import (BUILTIN_SWEEPS, OrbitShot, Sweep, ViewShot, builtin_sweep, load_sweep,
                                    sweep_from_dict)
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["as_float_array", "check_finite", "check_shape", "check_range", "check_int", "check_transform"]
+__all__ = ["as_float_array", "check_finite", "check_shape", "check_vector3", "check_range", "check_int", "check_transform"]
 
 
 def as_float_array(x, name: str) -> np.ndarray:
@@ -37,6 +37,14 @@ def check_shape(x, trailing: tuple[int, ...], name: str, *, finite: bool = True)
     if finite:
         check_finite(arr, name)
     return arr
+
+
+def check_vector3(x, name: str) -> np.ndarray:
+    """``x`` as a finite float64 vector of shape exactly (3,) (a copy)."""
+    arr = check_shape(x, (3,), name)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
+    return arr.copy()
 
 
 def check_range(x, lo: float, hi: float, name: str, *, unit: str = "",

@@ -320,10 +320,8 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     t_start = time.perf_counter()
     if isinstance(view, Path):
         view = load_sweep(view)
-    for name, flag in (("depth", depth), ("segment_ids", segment_ids), ("overwrite", overwrite),
-                       ("preview", preview), ("progress", progress), ("floor", floor)):
-        if not isinstance(flag, (bool, np.bool_)):
-            raise ValueError(f"{name} must be True or False, got {flag!r}")
+    _check_flags(depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview, progress=progress,
+                 floor=floor)
     width = check_int(width, 1, "width", 16384)
     height = check_int(height, 1, "height", 16384)
     strobe_poses = check_int(strobe_poses, 1, "strobe_poses")
@@ -332,10 +330,52 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
         gif_fps = check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True)
     out = _check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
-    if workers is None:
-        workers = default_workers(len(idx), width, height)
-    workers = check_int(workers, 1, "workers", 64)
+    workers = check_int(default_workers(len(idx), width, height) if workers is None else workers, 1, "workers", 64)
+    scenes = _describe_frames(motion, idx, per_frame, width, height, floor, options)
+    width, height = scenes[0].camera.width, scenes[0].camera.height  # an explicit Camera's own size wins
+    strobe = None
+    if preview:
+        strobe = strobe_scene(motion, _strobe_frames(idx, strobe_poses), _strobe_view(view), width, height,
+                              floor, **options)
+    t_describe = time.perf_counter()
 
+    paths, previews, existing = _plan_outputs(out, motion, idx, preview, overwrite)
+    gif_step = -(-len(idx) // GIF_MAX_FRAMES)
+    if gif_fps is None:
+        dt = float(np.median(np.diff(motion.times))) * gif_step if motion.n_frames > 1 else 0.0
+        gif_fps = min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
+    jobs = _make_jobs(motion, scenes, paths, gif_step, depth=depth, segment_ids=segment_ids, overwrite=overwrite,
+                      compression=compression, preview=preview)
+    results: list[_Result | None] = [None] * len(jobs)
+    written: list[Path] = []
+    try:
+        strobe_rgb = _run(jobs, strobe, workers, results, progress, f"render {out}")
+        t_render = time.perf_counter()
+        if preview:
+            thumbs = [r.thumb for r in results[::gif_step]]
+            written.append(write_png(previews["preview"], results[len(jobs) // 2].full, overwrite=overwrite))
+            written.append(write_gif(previews["gif"], thumbs, fps=gif_fps, max_width=None, overwrite=overwrite))
+            written.append(write_png(previews["strobe"], strobe_rgb, overwrite=overwrite))
+    except BaseException:
+        # remove the files this call created; a file it replaced (overwrite=True) is complete and stays
+        before = set(existing)
+        for p in [Path(r.path) for r in results if r is not None] + written:
+            if p not in before:
+                p.unlink(missing_ok=True)
+        raise
+    if timings is not None:
+        _fill_timings(timings, results, workers, t_start, t_describe, t_render)
+    return [Path(r.path) for r in results] + written
+
+
+def _check_flags(**flags) -> None:
+    for name, flag in flags.items():
+        if not isinstance(flag, (bool, np.bool_)):
+            raise ValueError(f"{name} must be True or False, got {flag!r}")
+
+
+def _describe_frames(motion, idx, per_frame, width, height, floor, options) -> list[FrameScene]:
+    """The FrameScene of every frame to render; ValueError unless they all have one image size."""
     scenes = []
     for f, (v, opts, label) in zip(idx, per_frame):
         fs = describe(motion, f, v, width, height, floor, **{**options, **opts})
@@ -344,16 +384,15 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     if len(sizes) > 1:
         raise ValueError(f"all frames must have one image size, got {', '.join(f'{w}x{h}' for w, h in sizes)}: "
                          f"an explicit Camera view must match width x height = {width}x{height}")
-    width, height = sizes[0]  # an explicit Camera's own size wins
-    strobe = None
-    if preview:
-        strobe = strobe_scene(motion, _strobe_frames(idx, strobe_poses), _strobe_view(view), width, height,
-                              floor, **options)
-    t_describe = time.perf_counter()
+    return scenes
 
+
+def _plan_outputs(out: Path, motion, idx, preview: bool, overwrite: bool):
+    """(frame paths, preview paths by kind, the outputs that exist already), checked before anything renders;
+    creates ``out``."""
     paths = [out / frame_filename(f, motion.n_frames) for f in idx]
-    preview_paths = {k: out / name for k, name in PREVIEW_NAMES.items()} if preview else {}
-    existing = [p for p in [*paths, *preview_paths.values()] if p.exists()]
+    previews = {k: out / name for k, name in PREVIEW_NAMES.items()} if preview else {}
+    existing = [p for p in [*paths, *previews.values()] if p.exists()]
     if existing and not overwrite:
         more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
         raise FileExistsError(f"{str(existing[0])!r}{more} already exist(s); pass overwrite=True "
@@ -362,82 +401,69 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
         if p.is_dir():
             raise IsADirectoryError(f"{str(p)!r} is a folder; cannot write a file there")
     out.mkdir(parents=True, exist_ok=True)
-    for p in paths[:1]:
+    for p in [*paths, *previews.values()]:
         check_target(p, overwrite)
+    return paths, previews, existing
 
+
+def _make_jobs(motion, scenes, paths, gif_step: int, *, depth, segment_ids, overwrite, compression,
+               preview) -> list[_Job]:
+    """One job per frame: where to write it, its header attributes and which previews it feeds."""
     import walker
 
+    width, height = scenes[0].camera.width, scenes[0].camera.height
     base_attrs = {"walker_version": str(getattr(walker, "__version__", "unknown")), "motion_frames": motion.n_frames}
     if segment_ids:
         base_attrs["segment_names"] = [*scenes[0].names, "floor"]
-    thumb_factor = -(-width // GIF_MAX_WIDTH) if preview else None
-    if thumb_factor is not None and height < thumb_factor:
-        thumb_factor = height
-    mid = len(idx) // 2
-    gif_step = -(-len(idx) // GIF_MAX_FRAMES)
-    if gif_fps is None:
-        dt = float(np.median(np.diff(motion.times))) * gif_step if motion.n_frames > 1 else 0.0
-        gif_fps = min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
-    jobs = [_Job(fs, str(p), {**base_attrs, "frame": fs.frame, "time_s": float(fs.time_s), "view": fs.view,
+    thumb_factor = min(-(-width // GIF_MAX_WIDTH), height) if preview else None
+    mid = len(scenes) // 2
+    return [_Job(fs, str(p), {**base_attrs, "frame": fs.frame, "time_s": float(fs.time_s), "view": fs.view,
                               **camera_attributes(fs.camera)},
                  depth, segment_ids, overwrite, thumb_factor if k % gif_step == 0 else None, compression,
                  preview and k == mid)
             for k, (fs, p) in enumerate(zip(scenes, paths))]
 
-    results: list[_Result | None] = [None] * len(jobs)
-    previews_written: list[Path] = []
-    strobe_rgb = None
+
+def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, progress: bool,
+         label: str) -> np.ndarray | None:
+    """Render ``jobs`` (filling ``results`` in place) and the strobe scene, in this process or a pool, with
+    an optional progress bar; return the strobe image (or None)."""
     bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), unit="frame", desc=label, leave=True)
     try:
-        if progress:
-            from tqdm import tqdm
+        if workers > 1:
+            return _run_pool(jobs, strobe, workers, results, bar)
+        import OpenEXR
 
-            bar = tqdm(total=len(jobs), unit="frame", desc=f"render {out}", leave=True)
-        if workers == 1:
-            import OpenEXR
+        from .mitsuba import ensure_variant
 
-            from .mitsuba import ensure_variant
-
-            ensure_variant()
-            exr_threads = OpenEXR.global_thread_count()
-            OpenEXR.set_global_thread_count(os.cpu_count() or 1)  # ZIP-compress line blocks in parallel
-            try:
-                for k, job in enumerate(jobs):
-                    results[k] = _render_job(job)
-                    if bar is not None:
-                        bar.update(1)
-                if strobe is not None:
-                    strobe_rgb = _render_strobe(strobe)
-            finally:
-                OpenEXR.set_global_thread_count(exr_threads)
-        else:
-            strobe_rgb = _run_pool(jobs, strobe, workers, results, bar)
-        t_render = time.perf_counter()
-        if preview:
-            previews_written.append(write_png(preview_paths["preview"], results[mid].full, overwrite=overwrite))
-            thumbs = [r.thumb for r in results[::gif_step]]
-            previews_written.append(write_gif(preview_paths["gif"], thumbs, fps=gif_fps, max_width=None,
-                                              overwrite=overwrite))
-            previews_written.append(write_png(preview_paths["strobe"], strobe_rgb, overwrite=overwrite))
-    except BaseException:
-        # remove the files this call created; a file it replaced (overwrite=True) is complete and stays
-        before = set(existing)
-        for p in [Path(r.path) for r in results if r is not None] + previews_written:
-            if p not in before:
-                p.unlink(missing_ok=True)
-        raise
+        ensure_variant()
+        exr_threads = OpenEXR.global_thread_count()
+        OpenEXR.set_global_thread_count(os.cpu_count() or 1)  # ZIP-compress line blocks in parallel
+        try:
+            for k, job in enumerate(jobs):
+                results[k] = _render_job(job)
+                if bar is not None:
+                    bar.update(1)
+            return None if strobe is None else _render_strobe(strobe)
+        finally:
+            OpenEXR.set_global_thread_count(exr_threads)
     finally:
         if bar is not None:
             bar.close()
-    if timings is not None:
-        t_end = time.perf_counter()
-        per = [r.seconds for r in results]
-        timings.update({
-            "describe": t_describe - t_start,
-            "frames_wall": t_render - t_describe,
-            "previews": t_end - t_render,
-            "total": t_end - t_start,
-            "workers": workers,
-            **{f"sum_{k}": float(sum(s[k] for s in per)) for k in per[0]},
-        })
-    return [Path(r.path) for r in results] + previews_written
+
+
+def _fill_timings(timings: dict, results, workers: int, t_start: float, t_describe: float, t_render: float):
+    t_end = time.perf_counter()
+    per = [r.seconds for r in results]
+    timings.update({
+        "describe": t_describe - t_start,
+        "frames_wall": t_render - t_describe,
+        "previews": t_end - t_render,
+        "total": t_end - t_start,
+        "workers": workers,
+        **{f"sum_{k}": float(sum(s[k] for s in per)) for k in per[0]},
+    })

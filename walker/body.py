@@ -26,15 +26,15 @@ ratios; joint ranges from AAOS (1965) normal ranges of motion, except where the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Mapping
 
 import numpy as np
 
 from ._geometry import mirror_frame, rot_x, rot_y, rot_z, translation
 from .validation import check_range, check_shape
-from .dual_elbow import dual_elbow
-from .elbow import elbow
+from .dual_elbow import DualElbowChain, dual_elbow
+from .elbow import ElbowChain, elbow
 from .skeleton import SEGMENTS
 
 __all__ = ["HumanModel", "PROPORTIONS", "SIDES"]
@@ -110,6 +110,15 @@ class HumanModel:
         Realistic dual-elbow legs (L1 = thigh, L2 = shank, L3 = foot) with joint limits.
     right_arm, left_arm : ElbowChain
         Realistic elbow arms (L1 = upper arm, L2 = forearm, L3 = hand) with joint limits.
+    body_limits, head_limits : (3, 2) radians
+        Windows of the body joints (waist yaw, waist pitch, back yaw) and head joints (yaw, pitch, roll).
+    foot_tool : (4, 4)
+        The foot frame {F} in the leg's DH frame 6 (level and facing forward when standing).
+    foot_ellipsoid : ((3,), (3,))
+        Centre and semi-axes of the foot ellipsoid in {F}, metres.
+    semi_axes, anchors : (16, 3)
+        The ellipsoids' semi-axes and their anchors (the joint with the parent segment, in the ellipsoid's
+        own axes), metres, in ``SEGMENTS`` order.
     """
 
     height: float
@@ -126,6 +135,24 @@ class HumanModel:
     shoulder_height: float
     neck_height: float
     lumbar_height: float
+    # derived once in __init__ from the lengths above
+    right_leg: DualElbowChain = field(init=False, repr=False, compare=False)
+    left_leg: DualElbowChain = field(init=False, repr=False, compare=False)
+    right_arm: ElbowChain = field(init=False, repr=False, compare=False)
+    left_arm: ElbowChain = field(init=False, repr=False, compare=False)
+    body_limits: np.ndarray = field(init=False, repr=False, compare=False)
+    head_limits: np.ndarray = field(init=False, repr=False, compare=False)
+    foot_tool: np.ndarray = field(init=False, repr=False, compare=False)
+    foot_ellipsoid: tuple = field(init=False, repr=False, compare=False)
+    semi_axes: np.ndarray = field(init=False, repr=False, compare=False)
+    anchors: np.ndarray = field(init=False, repr=False, compare=False)
+    _T_lumbar: np.ndarray = field(init=False, repr=False, compare=False)
+    _T_neck: np.ndarray = field(init=False, repr=False, compare=False)
+    _T_hip: dict = field(init=False, repr=False, compare=False)
+    _T_shoulder: dict = field(init=False, repr=False, compare=False)
+    _hand_axes: np.ndarray = field(init=False, repr=False, compare=False)
+    _trunk_centre_z: dict = field(init=False, repr=False, compare=False)
+    _head_centre_z: float = field(init=False, repr=False, compare=False)
 
     def __init__(self, height: float = 1.75, **overrides: float):
         height = check_range(height, 1.2, 2.2, "height", unit="m")
@@ -144,7 +171,9 @@ class HumanModel:
             raise ValueError("heights must increase: hip_height < lumbar_height < shoulder_height < "
                              f"neck_height < height, got {self.hip_height:g}, {self.lumbar_height:g}, "
                              f"{self.shoulder_height:g}, {self.neck_height:g}, {self.height:g} m")
-        self._build()
+        self._build_chains()
+        self._build_frames()
+        self._build_ellipsoids()
 
     # ------------------------------------------------------------------ derived geometry
     @property
@@ -167,21 +196,20 @@ class HumanModel:
         """Hip-to-ankle distance with the knee straight, metres (L1 + L2 of the leg)."""
         return self.thigh + self.shank
 
-    def _build(self) -> None:
-        beta = self.foot_slope
-        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731 (frozen dataclass)
+    def _set(self, **values) -> None:
+        for name, value in values.items():
+            object.__setattr__(self, name, value)  # a frozen dataclass fills its derived fields once
 
-        # Right leg limits, degrees (Section 3.2 where given, else AAOS 1965 via anthropometry.md §4).
+    def _build_chains(self) -> None:
+        """The four limb chains with their joint limits, and the body and head joint limits."""
+        # Right leg limits, degrees (Section 3.2 where given, else the AAOS 1965 normal ranges of motion).
         # theta1 = -90 deg + hip rotation (45/45); theta2 in [-130, -70] (paper, sin theta2 < 0);
         # theta3 = 180 deg + hip flexion (flexion 120, extension 30); theta4 in [-140, 0] (paper, flexion
         # negative); theta5 = -beta + ankle dorsiflexion (dorsi 20, plantar 50); theta6 = foot inversion (+35)
         # / eversion (-15) about the ankle-toe line, inside the paper's cos theta6 > 0.
-        b = np.rad2deg(beta)
+        b = np.rad2deg(self.foot_slope)
         leg_limits = _deg(-135, -45, -130, -70, 150, 300, -140, 0, -b - 50, -b + 20, -15, 35).reshape(6, 2)
         right_leg = dual_elbow(self.thigh, self.shank, self.foot, limits=leg_limits)
-        set_("right_leg", right_leg)
-        set_("left_leg", right_leg.mirrored())
-
         # Right arm limits, degrees. theta1 = shoulder adduction (+) / abduction (-) about the forward axis:
         # abduction limited to 90 (glenohumeral), adduction 45 (AAOS); theta2 = 180 deg + shoulder flexion
         # (flexion 180, extension 60, AAOS); theta3 in [0, 150] (paper); theta4 = 180 deg + wrist
@@ -189,39 +217,34 @@ class HumanModel:
         # theta6 = forearm pronation/supination (80/80, AAOS).
         arm_limits = _deg(-90, 45, 120, 360, 0, 150, 110, 260, 20, 150, -80, 80).reshape(6, 2)
         right_arm = elbow(self.upper_arm, self.forearm, self.hand, limits=arm_limits)
-        set_("right_arm", right_arm)
-        set_("left_arm", right_arm.mirrored())
-
         # Main body (waist yaw, waist pitch, back yaw) and head (yaw, pitch, roll), AAOS trunk/neck ranges.
-        set_("body_limits", _deg(-45, 45, -25, 80, -45, 45).reshape(3, 2))
-        set_("head_limits", _deg(-60, 60, -45, 45, -45, 45).reshape(3, 2))
+        self._set(right_leg=right_leg, left_leg=right_leg.mirrored(), right_arm=right_arm,
+                  left_arm=right_arm.mirrored(), body_limits=_deg(-45, 45, -25, 80, -45, 45).reshape(3, 2),
+                  head_limits=_deg(-60, 60, -45, 45, -45, 45).reshape(3, 2))
 
-        # Fixed transforms on the links.
-        lumbar = self.lumbar_height - self.hip_height
-        set_("_T_lumbar", translation(0.0, 0.0, lumbar))
-        set_("_T_neck", translation(0.0, 0.0, self.neck_height - self.lumbar_height))
+    def _build_frames(self) -> None:
+        """The fixed transforms on the links: lumbar and neck joints, hip and shoulder bases, foot and hand."""
         R_A = np.eye(4)
         R_A[:3, :3] = [[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]  # x0 up, y0 right, z0 forward
         T_hip_R = translation(0.0, -self.hip_width / 2, 0.0)
         T_sh_R = translation(0.0, -self.shoulder_width / 2, self.shoulder_height - self.lumbar_height) @ R_A
-        set_("_T_hip", {"right": T_hip_R, "left": mirror_frame(T_hip_R)})
-        set_("_T_shoulder", {"right": T_sh_R, "left": mirror_frame(T_sh_R)})
-
         # {F} in the leg's DH frame 6: in the standing pose {F} is level and faces forward (axes of {L}).
-        T6 = right_leg.fk(self._standing_leg())
+        T6 = self.right_leg.fk(self._standing_leg())
         foot_tool = np.eye(4)
         foot_tool[:3, :3] = T6[:3, :3].T
         foot_tool.setflags(write=False)
-        set_("foot_tool", foot_tool)
-        # {H_hand}: the hand frame, x along the fingers (DH z6), y the palm normal (x6), z = y6.
-        hand_axes = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
-        set_("_hand_axes", hand_axes)
+        self._set(_T_lumbar=translation(0.0, 0.0, self.lumbar_height - self.hip_height),
+                  _T_neck=translation(0.0, 0.0, self.neck_height - self.lumbar_height),
+                  _T_hip={"right": T_hip_R, "left": mirror_frame(T_hip_R)},
+                  _T_shoulder={"right": T_sh_R, "left": mirror_frame(T_sh_R)}, foot_tool=foot_tool,
+                  # {H_hand}: the hand frame, x along the fingers (DH z6), y the palm normal (x6), z = y6.
+                  _hand_axes=np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]))
 
+    def _build_ellipsoids(self) -> None:
+        """The 16 ellipsoids: semi-axes, anchors (where each joins its parent) and the trunk centres."""
         H = self.height
         fy, fz = (r * H for r in _LIMB_RADII["foot"])
-        set_("foot_ellipsoid", (np.array([-self.foot_length / 2, 0.0, fz]),
-                                np.array([self.foot_length / 2, fy, fz])))
-
+        foot_ellipsoid = (np.array([-self.foot_length / 2, 0.0, fz]), np.array([self.foot_length / 2, fy, fz]))
         semi = np.zeros((len(SEGMENTS), 3))
         anchors = np.zeros((len(SEGMENTS), 3))
         bones = {"upper_arm": self.upper_arm, "forearm": self.forearm, "hand": self.hand,
@@ -229,14 +252,12 @@ class HumanModel:
         trunk_z = {k: v * H - {"waist": self.hip_height, "chest": self.lumbar_height,
                                "back": self.lumbar_height}[k] for k, v in _TRUNK_CENTRE_HEIGHT.items()}
         head_z = _TRUNK_SEMI["head"][2] * H
-        set_("_trunk_centre_z", trunk_z)
-        set_("_head_centre_z", head_z)
         for k, name in enumerate(SEGMENTS):
             part = name.split("_", 1)[1] if name.startswith(SIDES) else name
             if part in _TRUNK_SEMI:
                 semi[k] = np.asarray(_TRUNK_SEMI[part]) * H
             elif part == "foot":
-                semi[k] = self.foot_ellipsoid[1]
+                semi[k] = foot_ellipsoid[1]
             else:
                 ry, rz = _LIMB_RADII[part]
                 semi[k] = (_BONE_OVERLAP * bones[part] / 2, ry * H, rz * H)
@@ -248,13 +269,13 @@ class HumanModel:
                 anchors[k] = (0.0, 0.0, 0.0)
             elif part == "foot":
                 ankle_in_F = np.array([-(self.foot_length - self.heel_to_ankle), 0.0, self.ankle_height])
-                anchors[k] = ankle_in_F - self.foot_ellipsoid[0]
+                anchors[k] = ankle_in_F - foot_ellipsoid[0]
             else:
                 anchors[k] = (-bones[part] / 2, 0.0, 0.0)
         semi.setflags(write=False)
         anchors.setflags(write=False)
-        set_("semi_axes", semi)
-        set_("anchors", anchors)
+        self._set(foot_ellipsoid=foot_ellipsoid, semi_axes=semi, anchors=anchors, _trunk_centre_z=trunk_z,
+                  _head_centre_z=head_z)
 
     # ------------------------------------------------------------------ frames
     def _check_side(self, side: str) -> str:
@@ -369,7 +390,7 @@ class HumanModel:
     def __str__(self) -> str:
         rows = [f"HumanModel(height={self.height:.3f} m)"]
         for f in fields(self):
-            if f.name != "height":
+            if f.init and f.name != "height":
                 rows.append(f"  {f.name:<16} {getattr(self, f.name):.4f} m")
         rows.append(f"  {'foot (L3)':<16} {self.foot:.4f} m")
         rows.append(f"  {'hip_height':<16} {self.hip_height:.4f} m")

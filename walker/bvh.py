@@ -204,7 +204,7 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
 
     Parameters
     ----------
-    motion : a Motion with ``anchors``.
+    motion : a ``walker.Motion`` with ``anchors``.
     unit : ``"m"`` or ``"cm"``, the length unit of the file.
     up : ``"y"`` (Y-up file axes, Blender defaults Forward -Z / Up Y) or ``"z"`` ({W} axes).
     euler_order : ``"auto"`` (default): per joint, ZXY if its middle angle stays within +-45 deg over the
@@ -220,6 +220,30 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
         Bad option; anchors missing; non-uniform times; rotations not proper rotations; a joint offset not
         constant in its parent's frame within 1e-6 m (a non-rigid skeleton).
     """
+    auto, euler_order, parents = _check_options(motion, unit, up, euler_order, parents)
+    root, children = _tree(parents, len(motion.segments))
+    dt = _frame_time(motion.times, frame_time_s)
+    R = _proper_rotations(motion)
+    p = joint_positions(motion)
+    offsets = _offsets(motion.segments, parents, R, p)
+    C = _AXES[up]
+    # relative rotations parent^-1 . child, relabelled to file axes: C E C^T (C R for the root)
+    E = np.empty_like(R)
+    par = np.array([int(q) for q in parents])
+    nonroot = par >= 0
+    E[:, nonroot] = np.einsum("fsji,fsjk->fsik", R[:, par[nonroot]], R[:, nonroot])
+    E[:, root] = R[:, root]
+    E = C @ E @ C.T
+    orders = _pick_orders(E) if auto else [euler_order] * len(motion.segments)
+    lines, columns = _hierarchy(motion, root, children, orders, offsets, p, E, C, UNITS[unit])
+    lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {dt:.{_DECIMALS}f}"]
+    buf = io.StringIO()
+    np.savetxt(buf, _clean(np.concatenate(columns, axis=1)), fmt=f"%.{_DECIMALS}f", delimiter=" ")
+    return "\n".join(lines) + "\n" + buf.getvalue()
+
+
+def _check_options(motion, unit, up, euler_order, parents):
+    """(auto, order, parents) for :func:`bvh_text`, checked against the motion's segment names."""
     if unit not in UNITS:
         raise ValueError(f"unit must be one of {', '.join(UNITS)}, got {unit!r}")
     if up not in _AXES:
@@ -228,27 +252,31 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
     if not auto:
         euler_order = _check_order(euler_order)
     names = tuple(motion.segments)
-    S = len(names)
     if parents is None:
         if names != SEGMENTS:
             raise ValueError("parents must be given (one index per segment, -1 for the root) when "
                              "motion.segments differ from walker.SEGMENTS")
         parents = PARENTS
-    root, children = _tree(parents, S)
     for name in names:
         if not name or any(ch.isspace() for ch in name):
             raise ValueError(f"motion.segments names must be non-empty without spaces for BVH, got {name!r}")
-    dt = _frame_time(motion.times, frame_time_s)
+    return auto, euler_order, parents
 
+
+def _proper_rotations(motion) -> np.ndarray:
+    """``motion.rotations`` as float64 (F, S, 3, 3), checked to be proper rotations."""
     R = np.asarray(motion.rotations, dtype=np.float64)
     err = np.abs(np.einsum("fsji,fsjk->fsik", R, R) - np.eye(3)).max(initial=0.0)
     if err > 1e-6 or np.any(np.linalg.det(R) <= 0):
         raise ValueError(f"motion.rotations must be proper rotations (max |R^T R - I| = {err:.3g}, "
                          "allowed 1e-6, and det +1)")
-    p = joint_positions(motion)
-    scale = UNITS[unit]
-    C = _AXES[up]
+    return R
 
+
+def _offsets(names, parents, R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(S, 3) constant offset of each joint in its parent's frame (metres, {W} axes of the parent frame);
+    ValueError if one moves by more than RIGID_TOL_M over the frames."""
+    S = len(names)
     offsets = np.zeros((S, 3))
     for k in range(S):
         j = int(parents[k])
@@ -260,18 +288,14 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
         if dev > RIGID_TOL_M:
             raise ValueError(f"motion is not a rigid skeleton: the joint of {names[k]!r} moves by {dev:.3g} m "
                              f"in the frame of its parent {names[j]!r} (allowed {RIGID_TOL_M:g} m)")
+    return offsets
 
-    # Relative rotations parent^-1 . child, relabelled to file axes: C E C^T (C R for the root).
-    E = np.empty_like(R)
-    par = np.array([int(q) for q in parents])
-    nonroot = par >= 0
-    E[:, nonroot] = np.einsum("fsji,fsjk->fsik", R[:, par[nonroot]], R[:, nonroot])
-    E[:, root] = R[:, root]
-    E = C @ E @ C.T
-    orders = _pick_orders(E) if auto else [euler_order] * S
 
+def _end_sites(motion, children) -> dict[int, np.ndarray]:
+    """Per leaf segment, its End Site in its own frame: the anchor mirrored through the centre (or the tip
+    of its longest semi-axis when the anchor is the centre)."""
     ends = {}
-    for k in range(S):
+    for k in range(len(motion.segments)):
         if not children[k]:
             a = np.asarray(motion.anchors, dtype=np.float64)[k]
             if np.linalg.norm(a) > 1e-9:
@@ -280,7 +304,13 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
                 semi = motion.frame_semi_axes(0)[k]
                 i = int(np.argmax(semi))
                 ends[k] = np.eye(3)[i] * semi[i]
+    return ends
 
+
+def _hierarchy(motion, root, children, orders, offsets, p, E, C, scale):
+    """The HIERARCHY lines and the per-joint channel columns (F, n) of the MOTION table, depth first."""
+    names = tuple(motion.segments)
+    ends = _end_sites(motion, children)
     lines = ["HIERARCHY"]
     columns = []
 
@@ -288,32 +318,22 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
         pad = "  " * depth
         rot = " ".join(f"{ax}rotation" for ax in orders[k])
         if k == root:
-            lines.append(f"{pad}ROOT {names[k]}")
-            lines.append(f"{pad}{{")
-            lines.append(f"{pad}  OFFSET {_fmt(np.zeros(3))}")
-            lines.append(f"{pad}  CHANNELS 6 Xposition Yposition Zposition {rot}")
+            lines.extend([f"{pad}ROOT {names[k]}", f"{pad}{{", f"{pad}  OFFSET {_fmt(np.zeros(3))}",
+                          f"{pad}  CHANNELS 6 Xposition Yposition Zposition {rot}"])
             columns.append(p[:, k] @ C.T * scale)
         else:
-            lines.append(f"{pad}JOINT {names[k]}")
-            lines.append(f"{pad}{{")
-            lines.append(f"{pad}  OFFSET {_fmt(C @ offsets[k] * scale)}")
-            lines.append(f"{pad}  CHANNELS 3 {rot}")
-        angles = np.unwrap(euler_from_matrices(E[:, k], orders[k]), axis=0)
-        columns.append(np.degrees(angles))
+            lines.extend([f"{pad}JOINT {names[k]}", f"{pad}{{", f"{pad}  OFFSET {_fmt(C @ offsets[k] * scale)}",
+                          f"{pad}  CHANNELS 3 {rot}"])
+        columns.append(np.degrees(np.unwrap(euler_from_matrices(E[:, k], orders[k]), axis=0)))
         for child in children[k]:
             emit(child, depth + 1)
         if not children[k]:
-            lines.append(f"{pad}  End Site")
-            lines.append(f"{pad}  {{")
-            lines.append(f"{pad}    OFFSET {_fmt(C @ ends[k] * scale)}")
-            lines.append(f"{pad}  }}")
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {_fmt(C @ ends[k] * scale)}",
+                          f"{pad}  }}"])
         lines.append(f"{pad}}}")
 
     emit(root, 0)
-    lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {dt:.{_DECIMALS}f}"]
-    buf = io.StringIO()
-    np.savetxt(buf, _clean(np.concatenate(columns, axis=1)), fmt=f"%.{_DECIMALS}f", delimiter=" ")
-    return "\n".join(lines) + "\n" + buf.getvalue()
+    return lines, columns
 
 
 def write_bvh(motion, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",

@@ -9,7 +9,7 @@ Lengths in metres, angles in radians, speeds in m/s; {W} has z up and the floor 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,6 +52,18 @@ class Path:
     speeds: np.ndarray | None = None
     corner_radius: float = 1.0
     transition_m: float = 1.0
+    #: Total length of the path's pieces (lines and fillets), metres; the path continues straight beyond.
+    length_m: float = field(init=False, repr=False)
+    #: Signed heading change at each interior waypoint, radians (left turns positive).
+    turns_rad: np.ndarray = field(init=False, repr=False)
+    # the pieces (line 0, arc 1, line 1, ...): start arc length, start point, start heading, curvature, length
+    _piece_start: np.ndarray = field(init=False, repr=False)
+    _piece_p0: np.ndarray = field(init=False, repr=False)
+    _piece_h0: np.ndarray = field(init=False, repr=False)
+    _piece_curv: np.ndarray = field(init=False, repr=False)
+    _piece_len: np.ndarray = field(init=False, repr=False)
+    #: arc length at the middle of each waypoint's fillet (where a speed change is centred)
+    _waypoint_s: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         pts = as_float_array(self.waypoints, "waypoints")

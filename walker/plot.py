@@ -159,38 +159,12 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
         raise ImportError('walker.plot needs matplotlib, an optional extra: pip install "walker[plot]"') from exc
 
     columns = [joint_profiles(motion, limb, cycle=cycle, mirror_left=mirror_left) for limb in limbs]
-    if figsize is None:
-        figsize = (4.5 * len(limbs), 11.0)
-    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    fig = Figure(figsize=(4.5 * len(limbs), 11.0) if figsize is None else figsize, dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(6, len(limbs), sharex=True, squeeze=False)
-    toe_off = {}
-    if cycle:
-        i0, i1 = gait_cycle_frames(motion, "right")
-        for side in ("right", "left"):
-            if side in motion.phase:
-                swing = np.flatnonzero(np.asarray(motion.phase[side])[i0:i1 + 1] == _SWING)
-                if len(swing):
-                    toe_off[side] = swing[0]
+    toe_off = _toe_offs(motion) if cycle else {}
     for c, (limb, (x, q)) in enumerate(zip(limbs, columns)):
-        axes[0, c].set_title(_LIMB_TITLES[limb])
-        for j in range(6):
-            ax = axes[j, c]
-            ax.plot(x, q["right"][:, j], "-", color="tab:red", label="right")
-            ax.plot(x, q["left"][:, j], "--", color="tab:blue",
-                    label="left, mirrored (c − θ)" if mirror_left else "left")
-            for side, style in (("right", "-"), ("left", "--")):
-                if side in toe_off:
-                    ax.axvline(x[toe_off[side]], color="0.6", lw=0.8, ls=style)
-            both = np.concatenate([q["right"][:, j], q["left"][:, j]])
-            mid = 0.5 * (both.max() + both.min())
-            if both.max() - both.min() < 2.0:  # a constant joint: show +-1 deg, not rounding noise
-                ax.set_ylim(mid - 1.0, mid + 1.0)
-            ax.set_ylabel(rf"$\theta_{j + 1}$ (deg)")
-            ax.grid(True, lw=0.3)
-        axes[-1, c].set_xlabel("% gait cycle (right heel strike = 0)" if cycle else "time (s)")
-        if cycle:
-            axes[-1, c].set_xlim(0.0, 100.0)
+        _draw_column(axes[:, c], _LIMB_TITLES[limb], x, q, toe_off, mirror_left, cycle)
     axes[0, 0].legend(loc="best", fontsize="small")
     speed = motion.meta.get("speed_m_s")
     fig.suptitle("Joint-angle profiles" + (f", {float(speed):.2f} m/s" if speed is not None else "")
@@ -198,3 +172,35 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     if path is not None:
         write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi), overwrite=overwrite)
     return fig
+
+
+def _toe_offs(motion: Motion) -> dict[str, int]:
+    """Per side, the frame (from the cycle's start) of its toe off in the first right gait cycle."""
+    i0, i1 = gait_cycle_frames(motion, "right")
+    out = {}
+    for side in ("right", "left"):
+        if side in motion.phase:
+            swing = np.flatnonzero(np.asarray(motion.phase[side])[i0:i1 + 1] == _SWING)
+            if len(swing):
+                out[side] = swing[0]
+    return out
+
+
+def _draw_column(axes, title: str, x, q, toe_off, mirror_left: bool, cycle: bool) -> None:
+    """One limb's six joint panels: right solid, left dashed, toe offs as grey lines."""
+    axes[0].set_title(title)
+    for j, ax in enumerate(axes):
+        ax.plot(x, q["right"][:, j], "-", color="tab:red", label="right")
+        ax.plot(x, q["left"][:, j], "--", color="tab:blue", label="left, mirrored (c − θ)" if mirror_left else "left")
+        for side, style in (("right", "-"), ("left", "--")):
+            if side in toe_off:
+                ax.axvline(x[toe_off[side]], color="0.6", lw=0.8, ls=style)
+        both = np.concatenate([q["right"][:, j], q["left"][:, j]])
+        mid = 0.5 * (both.max() + both.min())
+        if both.max() - both.min() < 2.0:  # a constant joint: show +-1 deg, not rounding noise
+            ax.set_ylim(mid - 1.0, mid + 1.0)
+        ax.set_ylabel(rf"$\theta_{j + 1}$ (deg)")
+        ax.grid(True, lw=0.3)
+    axes[-1].set_xlabel("% gait cycle (right heel strike = 0)" if cycle else "time (s)")
+    if cycle:
+        axes[-1].set_xlim(0.0, 100.0)

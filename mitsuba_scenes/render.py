@@ -279,8 +279,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
                     workers: int | None = None, depth: bool = False, segment_ids: bool = False,
                     overwrite: bool = False, preview: bool = True, progress: bool = True, floor: bool = True,
                     strobe_poses: int = 6, gif_fps: float | None = None, compression: str = "zip",
-                    timings: dict | None = None,
-                    **options) -> list[Path]:
+                    timings: dict | None = None, **options) -> list[Path]:
     """Render frames of ``motion`` to EXR files in ``out_dir`` (created if missing), plus previews.
 
     Parameters
@@ -322,12 +321,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
         view = load_sweep(view)
     _check_flags(depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview, progress=progress,
                  floor=floor)
-    width = check_int(width, 1, "width", 16384)
-    height = check_int(height, 1, "height", 16384)
-    strobe_poses = check_int(strobe_poses, 1, "strobe_poses")
-    check_compression(compression)
-    if gif_fps is not None:
-        gif_fps = check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True)
+    width, height, strobe_poses, gif_fps = _check_numbers(width, height, strobe_poses, gif_fps, compression)
     out = _check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
     workers = check_int(default_workers(len(idx), width, height) if workers is None else workers, 1, "workers", 64)
@@ -341,9 +335,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
 
     paths, previews, existing = _plan_outputs(out, motion, idx, preview, overwrite)
     gif_step = -(-len(idx) // GIF_MAX_FRAMES)
-    if gif_fps is None:
-        dt = float(np.median(np.diff(motion.times))) * gif_step if motion.n_frames > 1 else 0.0
-        gif_fps = min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
+    gif_fps = _gif_fps(motion, gif_step) if gif_fps is None else gif_fps
     jobs = _make_jobs(motion, scenes, paths, gif_step, depth=depth, segment_ids=segment_ids, overwrite=overwrite,
                       compression=compression, preview=preview)
     results: list[_Result | None] = [None] * len(jobs)
@@ -352,10 +344,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
         strobe_rgb = _run(jobs, strobe, workers, results, progress, f"render {out}")
         t_render = time.perf_counter()
         if preview:
-            thumbs = [r.thumb for r in results[::gif_step]]
-            written.append(write_png(previews["preview"], results[len(jobs) // 2].full, overwrite=overwrite))
-            written.append(write_gif(previews["gif"], thumbs, fps=gif_fps, max_width=None, overwrite=overwrite))
-            written.append(write_png(previews["strobe"], strobe_rgb, overwrite=overwrite))
+            _write_previews(previews, results, strobe_rgb, gif_step, gif_fps, overwrite, written)
     except BaseException:
         # remove the files this call created; a file it replaced (overwrite=True) is complete and stays
         before = set(existing)
@@ -368,10 +357,24 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     return [Path(r.path) for r in results] + written
 
 
+def _check_numbers(width, height, strobe_poses, gif_fps, compression):
+    """(width, height, strobe poses, GIF fps or None) of :func:`render_sequence`, checked."""
+    check_compression(compression)
+    return (check_int(width, 1, "width", 16384), check_int(height, 1, "height", 16384),
+            check_int(strobe_poses, 1, "strobe_poses"),
+            None if gif_fps is None else check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True))
+
+
 def _check_flags(**flags) -> None:
     for name, flag in flags.items():
         if not isinstance(flag, (bool, np.bool_)):
             raise ValueError(f"{name} must be True or False, got {flag!r}")
+
+
+def _gif_fps(motion, gif_step: int) -> float:
+    """The motion's frame rate over the GIF's frame step, in [1, 50] (25 for a single frame)."""
+    dt = float(np.median(np.diff(motion.times))) * gif_step if motion.n_frames > 1 else 0.0
+    return min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
 
 
 def _describe_frames(motion, idx, per_frame, width, height, floor, options) -> list[FrameScene]:
@@ -454,6 +457,15 @@ def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: lis
     finally:
         if bar is not None:
             bar.close()
+
+
+def _write_previews(previews, results, strobe_rgb, gif_step, gif_fps, overwrite, written: list) -> None:
+    """preview.png (the middle frame), sequence.gif (every ``gif_step``-th frame) and strobe.png, appended to
+    ``written`` as each is finished."""
+    written.append(write_png(previews["preview"], results[len(results) // 2].full, overwrite=overwrite))
+    thumbs = [r.thumb for r in results[::gif_step]]
+    written.append(write_gif(previews["gif"], thumbs, fps=gif_fps, max_width=None, overwrite=overwrite))
+    written.append(write_png(previews["strobe"], strobe_rgb, overwrite=overwrite))
 
 
 def _fill_timings(timings: dict, results, workers: int, t_start: float, t_describe: float, t_render: float):

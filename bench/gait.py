@@ -1,4 +1,4 @@
-"""Benchmark of walk(): full-body frames per second (issue 3 §6).
+"""Benchmark of walk(): full-body frames per second.
 
 A 100-step walk at 50 samples per step (5001 frames): four limbs, body and head joints and the 16 ellipsoid
 poses, vectorised over frames. Goal: >= 100,000 frames/s on the 2-core machine, i.e. the whole ``walk()`` in

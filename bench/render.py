@@ -1,4 +1,4 @@
-"""Rendering benchmark (issue 4 §8): per-frame time split at 640x480, a 100-frame walk to EXR end to end,
+"""Rendering benchmark: per-frame time split at 640x480, a 100-frame walk to EXR end to end,
 Mitsuba against the NumPy reference tracer, and the cost of depth / segment-id channels.
 
     python bench/render.py [--frames 100] [--size 640x480] [--repeat 7]

@@ -29,7 +29,7 @@ _LAZY = {
 
 def scene_dict(motion, frame: int, view="45", width: int = 640, height: int = 480, floor: bool = True,
                **options) -> dict:
-    """A ``mi.load_dict`` dict of frame ``frame`` of ``motion`` (issue 4 section 1).
+    """A ``mi.load_dict`` dict of frame ``frame`` of ``motion``.
 
     Equals ``mitsuba.scene_dict_from(describe(motion, frame, view, width, height, floor, **options))``; see
     :func:`mitsuba_scenes.scene.describe` for the parameters and the ValueErrors it raises.

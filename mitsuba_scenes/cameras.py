@@ -29,7 +29,7 @@ MAX_IMAGE_SIDE = 16384
 
 @dataclass(frozen=True, eq=False)
 class Camera:
-    """A pinhole camera in {W}, Mitsuba ``perspective`` conventions (Mitsuba 3's ``perspective`` sensor, src/sensors/perspective.cpp).
+    """A pinhole camera in {W} with the conventions of Mitsuba 3's ``perspective`` sensor (src/sensors/perspective.cpp).
 
     Attributes
     ----------
@@ -85,7 +85,8 @@ class Camera:
     def pixel_directions(self, i, j) -> np.ndarray:
         """Unit ray directions (..., 3) in {W} through the centre of pixel (column ``i``, row ``j``), row 0 = top.
 
-        d = normalize(f + (2a - 1) tx r + (1 - 2b) ty v), a = (i + 0.5)/W, b = (j + 0.5)/H (Mitsuba 3's ``perspective`` sensor, src/sensors/perspective.cpp).
+        d = normalize(f + (2a - 1) tx r + (1 - 2b) ty v), a = (i + 0.5)/W, b = (j + 0.5)/H, as Mitsuba's
+        ``perspective`` sensor samples a ray (src/sensors/perspective.cpp).
         ``i``, ``j`` broadcast; fractional values address points inside a pixel.
         """
         f, r, v = self.basis()

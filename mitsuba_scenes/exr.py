@@ -4,7 +4,7 @@ Channels: ``R, G, B`` float32 linear radiance (written as the 'RGB' group), opti
 depth in metres and ``segment_id`` uint32. Header attributes carry the frame description: ``frame`` (int),
 ``time_s`` (float; EXR stores a scalar float attribute as 32-bit), ``camera_eye``, ``camera_target``,
 ``camera_up`` (float64 3-vectors in {W}, metres), ``camera_fov_deg`` (horizontal field of view, degrees,
-float64 1-vector), ``view`` (str) and ``walker_version`` (str). See notes/mitsuba.md §8.
+float64 1-vector), ``view`` (str) and ``walker_version`` (str).
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ def _contiguous(arr, dtype, shape_tail: tuple[int, ...], name: str, hw: tuple[in
             raise ValueError(f"{name} must hold integers, got dtype {a.dtype}")
         if a.size and (a.min() < 0 or a.max() > np.iinfo(np.uint32).max):
             raise ValueError(f"{name} must be in [0, 2**32 - 1], got values in [{a.min()}, {a.max()}]")
-    # OpenEXR writes garbage (or an empty file) for non-C-contiguous input without complaint (notes §8).
+    # OpenEXR writes garbage (or an empty file) for non-C-contiguous input without complaint (test_exr.py).
     return np.ascontiguousarray(a, dtype=dtype)
 
 

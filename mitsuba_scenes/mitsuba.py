@@ -3,8 +3,9 @@
 Exact ellipsoids: each of the 16 segments is a unit ``sphere`` (with its own ``diffuse`` BSDF) in a
 ``shapegroup``, placed by an ``instance`` whose ``to_world`` is [R diag(a) | c]. A ``sphere`` with a
 non-uniformly scaled ``to_world`` renders as a round sphere of radius |M e_x|, and the ``ellipsoids`` plugin
-loses float32 precision at metre-scale semi-axes (notes ``/work/shared/notes/mitsuba.md`` sections 0-2; both
-checked in ``tests/test_render_regression.py``). Scalar variants intersect spheres in float64, which is why the
+loses float32 precision at metre-scale semi-axes (Mitsuba 3.9.1 src/shapes/sphere.cpp takes the radius from
+the first column of to_world; src/shapes/ellipsoids.cpp divides by |d| where |d|^2 is needed; both checked in
+``tests/test_render_regression.py``). Scalar variants intersect spheres in float64, which is why the
 instance route is exact here and why the variant is ``scalar_rgb``, set in :func:`ensure_variant` only.
 
 Sensor, sampler and integrator follow paper Section 5: a pinhole camera, one ray through each pixel centre
@@ -21,7 +22,8 @@ from .scene import FrameScene
 __all__ = ["VARIANT", "ensure_variant", "scene_dict_from", "figure_dict", "figure_shapes", "render_frame",
            "render_with_segment_ids", "shape_ids", "DIRECT"]
 
-#: The default integrator: first-order rays plus one shadow ray to the point light (notes section 5).
+#: The default integrator: first-order rays plus one shadow ray to the point light (bsdf_samples 0 gives the
+#: same image with a point light, faster; emitter_samples N > 1 makes it N times too bright, mitsuba3#1861).
 DIRECT = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
 
 #: The one Mitsuba variant this package uses.
@@ -127,7 +129,7 @@ def render_with_segment_ids(scene: FrameScene, *, scene_dict: dict | None = None
     Wraps the dict's integrator (default :data:`DIRECT`) in Mitsuba's ``aov`` integrator (``shape_index``);
     the radiance is bit-identical to :func:`render_frame`. ``scene_dict`` renders a prebuilt (e.g. modified)
     dict instead of ``scene_dict_from(scene)``; its shapes must keep the ids of :func:`shape_ids`. About 10x
-    the cost of a plain render at 640x480 in 3.9.1 (notes section 6); the NumPy reference gives the same ids
+    the cost of a plain render at 640x480 in 3.9.1 (``bench/render.py``); the NumPy reference gives the same ids
     far cheaper.
     """
     mi = ensure_variant()

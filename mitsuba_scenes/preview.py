@@ -1,6 +1,6 @@
 """Previews for people to look at: sRGB tone mapping, PNG stills and animated GIFs (Pillow), written atomically.
 
-The renders are linear radiance (notes/mitsuba.md §9); previews clip to [0, 1] after an exposure scale and
+The renders are linear radiance; previews clip to [0, 1] after an exposure scale and
 apply the sRGB transfer function (IEC 61966-2-1).
 """
 

@@ -7,8 +7,8 @@ point p with unit normal n, albedo rho, light at q with radiant intensity I (W/s
     L = rho / pi * I * max(0, n . w) / r^2,   w = (q - p) / r,   r = |q - p|,
 
 and 0 where the segment p -> q is blocked or the surface faces away from the eye (one-sided ``diffuse``,
-as Mitsuba's). Camera rays follow notes section 4 (``Camera.rays``); a hit closer to the eye than the near
-plane (t < near_clip / (d . f)) is clipped, as Mitsuba moves the ray origin to the near plane.
+as Mitsuba's). Camera rays are those of Mitsuba's ``perspective`` sensor (``Camera.rays``); a hit closer to
+the eye than the near plane (t < near_clip / (d . f)) is clipped, as Mitsuba moves the ray origin to the near plane.
 
 Ellipsoid {c + M u : |u| = 1}, M = R diag(a): a ray o + t d is taken to unit-sphere space,
 o' = M^-1 (o - c), d' = M^-1 d, and |o' + t d'|^2 = 1 is solved in float64 with the cancellation-free
@@ -45,7 +45,7 @@ class ReferenceImage:
     ----------
     radiance : (H, W, 3) float64 linear RGB radiance, row 0 = top.
     depth : (H, W) float64 distance from the eye along the unit ray to the hit, metres (inf: no hit).
-        Mitsuba's ``depth`` AOV measures from the near-plane origin instead (notes section 6).
+        Mitsuba's ``depth`` AOV measures from the near-plane origin instead (src/integrators/aov.cpp).
     segment_id : (H, W) int32: k for ``scene.names[k]``, ``scene.n_shapes`` for the floor, -1 background.
     normal : (H, W, 3) float64 unit surface normal in {W} at the hit (0 for background).
     """

@@ -1,11 +1,13 @@
-"""Render a walk to EXR frames plus previews: ``render_sequence`` (issue 4 §3), with frame-level parallelism.
+"""Render a walk to EXR frames plus previews: ``render_sequence``, with frame-level parallelism.
 
 Pipeline: every frame is described up front (``scene.describe`` -> picklable ``FrameScene``) and every output
 checked BEFORE anything renders; then each frame is rendered by Mitsuba (``mitsuba.render_frame``, scalar_rgb)
-in this process or in a spawn process pool (one drjit thread per worker, notes/mitsuba.md §9b), written as
+in this process or in a spawn process pool (one drjit thread per worker: two such workers beat one process
+with two threads, ``bench/render.py``), written as
 EXR atomically, and tone mapped for the previews. Optional depth and segment-id channels come from the
 analytic NumPy tracer (``mitsuba_scenes.reference``) rather than Mitsuba's ``aov`` integrator, which costs
-about ten times a direct render in 3.9.1 (notes §6; numbers in ``bench/render.py``).
+about ten times a direct render in 3.9.1 (it runs the inner integrator twice and allocates per sample,
+src/integrators/aov.cpp; numbers in ``bench/render.py``).
 
 Outputs in ``out_dir``: ``frame_0000.exr`` ... (named by the motion frame index), ``preview.png`` (the middle
 frame, sRGB), ``sequence.gif`` (all frames, animated) and ``strobe.png`` (several poses of the walk in one
@@ -60,7 +62,7 @@ def frame_filename(frame: int, n_frames: int) -> str:
 
 def default_workers(n_frames: int, width: int, height: int) -> int:
     """Worker processes that render ``n_frames`` fastest here: 1 (in-process, drjit's threads) for little
-    work, else one single-threaded worker per core (2 x 1 beats 1 x 2 on this machine, notes §9b)."""
+    work, else one single-threaded worker per core (2 x 1 beats 1 x 2 on two cores, ``bench/render.py``)."""
     cores = os.cpu_count() or 1
     if cores < 2 or n_frames * width * height < _POOL_MIN_WORK:
         return 1
@@ -72,7 +74,7 @@ def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
 
     Why not Mitsuba: at 640x480 on the 2-core machine (bench/render.py) the ``aov`` integrator
     (direct + depth + shape_index) took 395-465 ms per frame against 55 ms for the direct render alone
-    (notes §6: it runs the inner integrator twice and allocates per sample), and the ``depth`` integrator
+    (it runs the inner integrator twice and allocates per sample, src/integrators/aov.cpp), and the ``depth`` integrator
     gives no ids (22-48 ms, depth from the near plane). ``reference.hits`` gives both exactly (float64,
     ray-ellipsoid in closed form; silhouettes match Mitsuba's, tests/test_render_regression.py) in
     35-65 ms, plus ~10 ms here for the conversion.
@@ -124,7 +126,8 @@ class _Result:
 
 
 def _init_worker() -> None:
-    """Pool initializer: scalar_rgb variant and one drjit thread per worker process (notes §9b)."""
+    """Pool initializer: the scalar_rgb variant and one drjit thread per worker process, so the workers do
+    not oversubscribe the cores (drjit sizes its thread pool from the core count, not OMP_NUM_THREADS)."""
     import drjit as dr
 
     from .mitsuba import ensure_variant

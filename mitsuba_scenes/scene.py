@@ -7,7 +7,7 @@ float64 NumPy, so a :class:`FrameScene` pickles to a few KB and can be shipped t
 Frames as in the paper: {W} world (z up, floor z = 0), {B} body. Lengths in metres, angles in degrees where
 the name says ``_deg``, times in seconds. The camera is the pinhole of Section 5 (one ray per pixel centre)
 with the single point light at the eye; its pixel -> ray mapping is Mitsuba's ``perspective`` sensor
-(``/work/shared/notes/mitsuba.md`` section 4).
+(src/sensors/perspective.cpp; checked against Mitsuba in ``tests/test_render_regression.py``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Scripted camera sweeps: a list of shots, each a held view or an orbit around the walker (issue 4 §2).
+"""Scripted camera sweeps: a list of shots, each a held view or an orbit around the walker.
 
 A :class:`Sweep` covers consecutive frames of a rendered sequence: shot 1 takes the first ``frames`` frames,
 shot 2 the next ones, and so on; the last shot may leave ``frames`` unset to take all the remaining frames.

@@ -9,7 +9,7 @@ settings.register_profile(
 settings.load_profile("walker")
 
 
-# --- rendering tests (engineer R1): Mitsuba's scalar_rgb variant, selected in one place --------------------
+# --- rendering tests: Mitsuba's scalar_rgb variant, selected in one place ------------------------------------
 import gc  # noqa: E402
 
 import pytest  # noqa: E402
@@ -18,7 +18,8 @@ import pytest  # noqa: E402
 @pytest.fixture
 def mitsuba_variant():
     """``mitsuba`` with the scalar_rgb variant selected (``mitsuba_scenes.mitsuba.ensure_variant``);
-    collects garbage afterwards so old scenes do not linger between render tests (notes section 7)."""
+    collects garbage afterwards so old scenes do not linger between render tests (live scenes slow Mitsuba's
+    renders down and its reload grows memory, mitsuba3#1890)."""
     from mitsuba_scenes.mitsuba import ensure_variant
 
     yield ensure_variant()

@@ -1,4 +1,4 @@
-"""Camera model and named views (issue 4 section 2; notes mitsuba.md section 4 for the pixel -> ray mapping)."""
+"""Camera model (Mitsuba's ``perspective`` pixel -> ray mapping, src/sensors/perspective.cpp) and named views."""
 
 import math
 

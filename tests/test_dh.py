@@ -53,9 +53,8 @@ def test_link_transform_is_rz_tz_tx_rx_product():
 
 
 def test_dh_tables_equal_paper_tables_1_and_2():
-    """Tables 1 and 2 of the paper (Section 2.1, 2.2), transcribed row by row from the spec text
-    (../shared/spec/000_dee89e3b0c99f213.txt, lines 71-77 and 111-117): columns theta, r, d, alpha with
-    theta offsets all zero, twist angles in degrees."""
+    """Tables 1 and 2 of the paper (Sections 2.1, 2.2), transcribed row by row from the paper's text:
+    columns theta, r, d, alpha with theta offsets all zero, twist angles in degrees."""
     L1, L2, L3 = 0.31, 0.27, 0.09
     table1 = [(0, 0, 0, -90), (0, 0, L1, 0), (0, 0, L2, 0), (0, 0, 0, -90), (0, 0, 0, -90), (0, L3, 0, 0)]
     table2 = [(0, 0, 0, -90), (0, 0, 0, -90), (0, 0, L1, 0), (0, 0, L2, 0), (0, 0, 0, -90), (0, L3, 0, 0)]

@@ -1,4 +1,4 @@
-"""The NumPy reference tracer against closed forms (issue 4 section 4), independent of Mitsuba."""
+"""The NumPy reference tracer against closed forms, independent of Mitsuba."""
 
 import math
 import subprocess

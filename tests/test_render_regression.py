@@ -1,4 +1,4 @@
-"""Mitsuba (scalar_rgb) frames against the NumPy reference tracer (issue 4 sections 1, 5).
+"""Mitsuba (scalar_rgb) frames against the NumPy reference tracer (paper Section 5).
 
 The comparison (:func:`compare`) has two parts, judged apart:
 
@@ -8,15 +8,16 @@ The comparison (:func:`compare`) has two parts, judged apart:
    (two real walks, 1.75 m at 1.3 m/s and 1.9 m at 1.6 m/s, every 10th frame, three views, tracking and
    fixed): at most 1 mismatched pixel per segment, in 3 frames at 160x120 and 19 at 320x240 (0 in 144
    frames of hand-made figures). These are rays grazing a silhouette within Mitsuba's float32 ray setup
-   (pixel centres hit to 1.7e-4 px, notes section 3).
+   (pixel centres hit to 1.7e-4 px with the stratified sampler without jitter).
 2. Shading on interior pixels: pixels whose 3x3 neighbourhood has a single id in both images (the 1-px band
    at every silhouette, floor edge and segment junction is excluded; there a grazing shadow ray may hit the
-   ellipsoid in float32, notes section 4: p99.9 6.5e-3 over all pixels). Per pixel
+   ellipsoid in float32: p99.9 6.5e-3 over all pixels). Per pixel
    rel = max over RGB of |m - r| / max(|r|, 1e-3 * max(r)). Pass: at most ``MAX_OUTLIERS`` = 2 pixels with
    rel > ``REL_TOL`` = 1e-3, and median rel <= ``MEDIAN_TOL`` = 1e-5. Measured on the same frames (real
    walks; hand-made figures): median 7.7e-7; 1.2e-6, p99.9 1.0e-5; 1.2e-5 at 160x120 and 3.2e-5; 4.0e-5
-   at 320x240, max 4.9e-5; 4.2e-5 and 2.9e-4; 1.9e-4, none above 1e-3: float32 rounding (notes: median
-   4.7e-7). REL_TOL is 3.5x the worst interior pixel seen, MEDIAN_TOL about 10x the median.
+   at 320x240, max 4.9e-5; 4.2e-5 and 2.9e-4; 1.9e-4, none above 1e-3: float32 rounding (two ellipsoids
+   and a floor at 320x240: median 4.7e-7). REL_TOL is 3.5x the worst interior pixel seen, MEDIAN_TOL about
+   10x the median.
 
 Negative tests build broken renders on purpose (plain non-uniformly scaled spheres instead of instanced
 ellipsoids, the camera shifted by one pixel, a mirrored image, no 1/r^2 falloff) and assert the comparison
@@ -265,7 +266,7 @@ def test_renders_are_deterministic(mitsuba_variant, base_case):
 
 
 def test_scene_dict_contract(mitsuba_variant, walk):
-    """``mitsuba_scenes.scene_dict`` (issue 4 section 1): instanced unit spheres, floor, point light at the eye,
+    """``mitsuba_scenes.scene_dict``: instanced unit spheres, floor, point light at the eye,
     pinhole sensor with pixel-centre sampling, direct integrator; loads in scalar_rgb."""
     import mitsuba_scenes
 
@@ -341,7 +342,8 @@ def _quaternion_xyzw(R: np.ndarray) -> list[float]:
 
 def test_ellipsoids_plugin_is_not_exact(mitsuba_variant, base_case):
     """Why instances: Mitsuba 3.9.1's ``ellipsoids`` shape (extent 1, same centres, semi-axes and rotations)
-    loses float32 precision at metre-scale semi-axes (notes section 0.1) and fails the comparison."""
+    loses float32 precision at metre-scale semi-axes (src/shapes/ellipsoids.cpp divides by |d| where |d|^2
+    is needed) and fails the comparison."""
     from mitsuba_scenes.mitsuba import render_with_segment_ids, scene_dict_from, shape_ids
 
     scene, _, _, ref = base_case

@@ -1,4 +1,4 @@
-"""The renderer-neutral frame description (issue 4 section 1) and the package's lazy imports."""
+"""The renderer-neutral frame description and the package's lazy imports."""
 
 import math
 import pickle

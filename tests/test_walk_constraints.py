@@ -1,8 +1,10 @@
-"""Constraints of issue 3 §4 checked on every frame of several walks: 0.8-1.8 m/s, statures 1.5-1.95 m,
+"""The walk's constraints checked on every frame of several walks: 0.8-1.8 m/s, statures 1.5-1.95 m,
 straight, turning (corners and a curve of many short segments) and with a speed change.
 
 Everything is measured on the returned Motion (its ellipsoid poses and joints), independently of the
-planner's own bookkeeping. Gait norms cited from ../shared/notes/gait.md §2.
+planner's own bookkeeping. Adult gait norms from J. Perry & J.M. Burnfield, *Gait Analysis: Normal and
+Pathological Function* (2nd ed., 2010), and the meta-analysis of outdoor walking speeds of Murtagh et al.
+(Sports Medicine, 2020: usual speed 1.31 m/s, cadence ~117 steps/min).
 """
 
 import numpy as np
@@ -114,7 +116,7 @@ def _knee_deg(m, side):
 
 @pytest.mark.parametrize("name", WALKS)
 def test_knee_near_extension_at_every_heel_strike(name):
-    """gait.md §2.3: the knee is 0-5 deg at initial contact; we accept 3-10 deg (measured: 5.0 on every heel
+    """Norm (Perry & Burnfield): the knee is 0-5 deg at initial contact; we accept 3-10 deg (measured: 5.0 on every heel
     strike of every walk)."""
     _, m = get(name)
     for side in ("right", "left"):
@@ -145,7 +147,7 @@ def _push_off_hump_deg(m):
 
 @pytest.mark.parametrize("name", ["straight_175_13", "straight_195_08", "straight_150_18"])
 def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name):
-    """gait.md §2.3 (norm: ~5 deg in terminal stance, ~40 at toe off, 60-70 peak in early swing, one rise):
+    """Norm (Perry & Burnfield): ~5 deg in terminal stance, ~40 at toe off, 60-70 peak in early swing, one rise):
     in straight walking, from heel off (phase 2) to the swing's knee peak the knee never falls more than
     1.5 deg below its running maximum (the old planner bent it to ~60 deg at the other heel strike,
     straightened it to ~44 at toe off and flexed it again: a double hump of 2-19 deg). Measured: 0.0, 0.0,
@@ -185,7 +187,7 @@ def _heel_strikes(m):
 
 @pytest.mark.parametrize("name", USUAL_SPEED)
 def test_stance_and_double_support_fractions(name):
-    """gait.md §2.1: stance ~60 % of the cycle, both feet down ~20-24 % in total (Boulic gives 62-63 % and
+    """Norms: stance ~60 % of the cycle, both feet down ~20-24 % in total (Perry & Burnfield) (Boulic gives 62-63 % and
     25 % at 1.3 m/s, 1.75 m). Measured from the contact flags over whole cycles."""
     _, m = get(name)
     n = (m.n_frames - 1) // (2 * SPS) * 2 * SPS
@@ -197,7 +199,7 @@ def test_stance_and_double_support_fractions(name):
 
 @pytest.mark.parametrize("name", USUAL_SPEED)
 def test_cadence_and_step_length_at_usual_speed(name):
-    """gait.md §2.1 at the usual speed (~1.3 m/s): cadence 100-120 steps/min (Murtagh 2020 ~117), step length
+    """At the usual speed (~1.3 m/s): cadence 100-120 steps/min (Murtagh 2020: ~117), step length
     ~0.41-0.45 H (pedometer rule), stride 1.3-1.5 m. Measured from heel-strike times and foot positions."""
     model, m = get(name)
     hs = _heel_strikes(m)
@@ -223,7 +225,7 @@ def test_faster_walking_means_longer_and_quicker_steps():
 
 @pytest.mark.parametrize("name", WALKS)
 def test_swing_knee_flexion_peak(name):
-    """gait.md §2.3: knee flexion peaks at 60-70 deg in swing (Boulic: 67-70 deg); we accept 55-75."""
+    """Norm: knee flexion peaks at 60-70 deg in swing (Perry & Burnfield) (Boulic: 67-70 deg); we accept 55-75."""
     _, m = get(name)
     for side, sign in (("right", -1.0), ("left", 1.0)):
         knee = np.rad2deg(sign * m.joints[f"{side}_leg"][:, 3])
@@ -299,7 +301,7 @@ def test_body_heading_turns_smoothly_and_follows_the_path(name):
     # no jump at a corner: {B} turns at most at speed / fillet radius
     assert np.abs(rate).max() <= WALKS[name][1] / path.corner_radius * 1.01
     assert np.abs(heading[-1] - heading[0]) > 0.5
-    # {B} stays within the pelvis' lateral sway (~3.2 cm, gait.md §1.3) of the path's centre line
+    # {B} stays within the pelvis' lateral sway (~3.2 cm in Boulic's law) of the path's centre line
     s = np.linspace(0, path.length_m + 10, 20001)
     xy, _ = path.pose_at(s)
     d = np.linalg.norm(m.body[:, None, :2, 3] - xy[None], axis=2).min(axis=1)

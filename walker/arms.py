@@ -23,7 +23,7 @@ from ._geometry import rot_y
 __all__ = ["ArmArcs", "arm_arcs", "hand_targets", "shoulder_swing"]
 
 #: Elbow flexion with the hand at the lowest point of the arcs (Boulic's minimum elbow flexion is
-#: 11-13 deg for normal speeds, ../shared/notes/gait.md §1.6).
+#: 11-13 deg at normal speeds, Boulic et al. 1990 as transcribed by Chen 2011).
 ELBOW_MIN_RAD = np.deg2rad(12.0)
 
 

@@ -21,7 +21,7 @@ mirrored bases, their chains have the same DH table, and their joint values foll
 Lengths come from the segment proportions of stature of Drillis & Contini (1966) as reproduced in Winter,
 *Biomechanics and Motor Control of Human Movement*, Fig. 4.1; breadths from ANSUR II (2012) 50th percentile
 ratios; joint ranges from AAOS (1965) normal ranges of motion, except where the paper fixes them
-(Sections 3.2, 3.3). See ``../shared/notes/anthropometry.md`` for the provenance of every number.
+(Sections 3.2, 3.3). Lengths marked "design" in ``PROPORTIONS`` are this model's choices.
 """
 
 from __future__ import annotations
@@ -308,7 +308,8 @@ class HumanModel:
     def head_frame(self, q_body, q_head) -> np.ndarray:
         """(..., 4, 4) pose of {H} in {B}: the head base turned by ``q_head`` = (yaw, pitch, roll), radians."""
         h = check_shape(q_head, (3,), "q_head")
-        return self.head_base(q_body) @ rot_z(h[..., 0], homogeneous=True) @ rot_y(h[..., 1], homogeneous=True) @ rot_x(h[..., 2], homogeneous=True)
+        Rz, Ry, Rx = _head_rotations(h)
+        return self.head_base(q_body) @ Rz @ Ry @ Rx
 
     # ------------------------------------------------------------------ poses
     def _standing_leg(self) -> np.ndarray:
@@ -358,7 +359,8 @@ class HumanModel:
         T_waist = T_B2W @ self.waist_frame(q_body)
         T_back = T_waist @ self._T_lumbar @ rot_z(q_body[..., 2], homogeneous=True)
         h = check_shape(joints["head"], (3,), "joints['head']")
-        T_head = T_back @ self._T_neck @ rot_z(h[..., 0], homogeneous=True) @ rot_y(h[..., 1], homogeneous=True) @ rot_x(h[..., 2], homogeneous=True)
+        Rz, Ry, Rx = _head_rotations(h)
+        T_head = T_back @ self._T_neck @ Rz @ Ry @ Rx
         out[..., index["waist"], :, :] = _lift(T_waist, self._trunk_centre_z["waist"])
         out[..., index["chest"], :, :] = _lift(T_back, self._trunk_centre_z["chest"])
         out[..., index["back"], :, :] = _lift(T_back, self._trunk_centre_z["back"])
@@ -395,6 +397,12 @@ class HumanModel:
         rows.append(f"  {'foot (L3)':<16} {self.foot:.4f} m")
         rows.append(f"  {'hip_height':<16} {self.hip_height:.4f} m")
         return "\n".join(rows)
+
+
+def _head_rotations(q_head: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(..., 4, 4) Rz(yaw), Ry(pitch), Rx(roll) of head joints (..., 3), radians, applied in that order."""
+    return (rot_z(q_head[..., 0], homogeneous=True), rot_y(q_head[..., 1], homogeneous=True),
+            rot_x(q_head[..., 2], homogeneous=True))
 
 
 def _lift(T: np.ndarray, dz: float) -> np.ndarray:

@@ -8,9 +8,9 @@ parent^-1 · child as intrinsic Euler angles in the order written on its CHANNEL
 R = Rz(a) · Rx(b) · Ry(c), the angles in the order of the channels). With ``euler_order="auto"`` (default)
 each joint uses ZXY if its middle angle stays within +-45 deg over the motion, and otherwise the order whose
 middle angle stays farthest from +-90 deg (gimbal lock): the model's segment frames put the thighs, upper
-arms and hands exactly at the ZXY lock when standing. The root has three position channels (Xposition Yposition Zposition, absolute) and its rotation
-relative to the file axes. Leaf segments end in an End Site at the far side of the ellipsoid (the anchor
-mirrored through the centre).
+arms and hands exactly at the ZXY lock when standing. The root has three position channels (Xposition
+Yposition Zposition, absolute) and its rotation relative to the file axes. Leaf segments end in an End Site
+at the far side of the ellipsoid (the anchor mirrored through the centre).
 
 Axes. ``up="y"`` (default) writes Y-up coordinates, as most BVH tools assume: file (x, y, z) =
 {W} (x, z, -y), and every frame is relabelled the same way (R_file = C · R · C^T). Blender's importer with

@@ -191,7 +191,8 @@ def _draw_column(axes, title: str, x, q, toe_off, mirror_left: bool, cycle: bool
     axes[0].set_title(title)
     for j, ax in enumerate(axes):
         ax.plot(x, q["right"][:, j], "-", color="tab:red", label="right")
-        ax.plot(x, q["left"][:, j], "--", color="tab:blue", label="left, mirrored (c − θ)" if mirror_left else "left")
+        ax.plot(x, q["left"][:, j], "--", color="tab:blue",
+                label="left, mirrored (c − θ)" if mirror_left else "left")
         for side, style in (("right", "-"), ("left", "--")):
             if side in toe_off:
                 ax.axvline(x[toe_off[side]], color="0.6", lw=0.8, ls=style)

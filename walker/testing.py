@@ -11,7 +11,7 @@ __all__ = ["assert_pose_equal", "assert_angles_equal", "CONSTRAINT_WALKS"]
 
 _ARC = np.linspace(0.0, 1.6, 17)
 
-#: Walks on which the gait constraints are tested and its smoothness benchmarked (issue 3 §4):
+#: Walks on which the gait constraints are tested and its smoothness benchmarked:
 #: name -> (stature m, speed m/s, steps, path or None). 0.8-1.8 m/s, statures 1.5-1.95 m, straight,
 #: corners, a right turn, a curve of many short segments and a speed change.
 CONSTRAINT_WALKS = {

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["as_float_array", "check_finite", "check_shape", "check_vector3", "check_range", "check_int", "check_transform"]
+__all__ = ["as_float_array", "check_finite", "check_shape", "check_vector3", "check_range", "check_int",
+           "check_transform"]
 
 
 def as_float_array(x, name: str) -> np.ndarray:

@@ -15,8 +15,8 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from test_motion_io import make_synthetic_motion, rodrigues
 from walker import PARENTS, SEGMENTS, Motion
+from walker.testing import axis_angle_matrices as rodrigues
 from walker.bvh import EULER_ORDERS, bvh_text, euler_from_matrices, joint_positions, matrices_from_euler
 
 #: {W} -> file axes for up="y": file (x, y, z) = W (x, z, -y).
@@ -220,9 +220,9 @@ def world_positions_float64(text: str):
 @pytest.mark.parametrize("up", ["y", "z"])
 @pytest.mark.parametrize("unit", ["m", "cm"])
 @pytest.mark.parametrize("order", ["ZXY", "YXZ", "auto"])
-def test_float64_reader_recovers_joint_positions(up, unit, order):
+def test_float64_reader_recovers_joint_positions(synthetic_motion, up, unit, order):
     """Every joint on every frame to 1e-8 m (text has 9 decimals; chains are <= 7 joints deep)."""
-    m = make_synthetic_motion(n_frames=30)
+    m = synthetic_motion(n_frames=30)
     names, P, frame_time = world_positions_float64(bvh_text(m, up=up, unit=unit, euler_order=order))
     assert names[0] == "waist" and sorted(names) == sorted(SEGMENTS)
     want = joint_positions(m) @ AXES[up].T * UNIT[unit]
@@ -232,9 +232,9 @@ def test_float64_reader_recovers_joint_positions(up, unit, order):
 
 
 @pytest.mark.parametrize("up,unit", [("y", "m"), ("y", "cm"), ("z", "m")])
-def test_bvhio_reads_the_same_joint_positions(tmp_path, up, unit):
+def test_bvhio_reads_the_same_joint_positions(synthetic_motion, tmp_path, up, unit):
     """bvhio works in float32, so the bound is 1e-6 m plus 8 float32 ulps of the coordinate."""
-    m = make_synthetic_motion(n_frames=40, dt=0.05)
+    m = synthetic_motion(n_frames=40, dt=0.05)
     path = m.to_bvh(tmp_path / "walk.bvh", up=up, unit=unit)
     root = bvhio.readAsHierarchy(str(path))
     want = joint_positions(m) @ AXES[up].T * UNIT[unit]
@@ -254,9 +254,9 @@ def test_bvhio_reads_the_same_joint_positions(tmp_path, up, unit):
     assert container.FrameCount == 40 and container.FrameTime == pytest.approx(0.05, abs=1e-9)
 
 
-def test_offsets_are_the_skeleton_offsets():
+def test_offsets_are_the_skeleton_offsets(synthetic_motion):
     """OFFSET lines are the joints' constant positions in the parent's frame (relabelled to file axes)."""
-    m = make_synthetic_motion(n_frames=8)
+    m = synthetic_motion(n_frames=8)
     names, parents, offsets, channels, _, _ = parse_bvh(bvh_text(m, up="y", euler_order="ZXY"))
     true = np.asarray(m.meta["offsets_m"]) @ C_YUP.T
     for k, name in enumerate(names):
@@ -267,9 +267,9 @@ def test_offsets_are_the_skeleton_offsets():
     assert channels[0][:3] == ["Xposition", "Yposition", "Zposition"]
 
 
-def test_auto_order_avoids_gimbal_lock():
+def test_auto_order_avoids_gimbal_lock(synthetic_motion):
     """A joint twisting through X = 90 deg (the ZXY lock) gets another order and stays exact."""
-    m = make_synthetic_motion(n_frames=20)
+    m = synthetic_motion(n_frames=20)
     R = m.rotations.copy()
     twist = rodrigues(E[0], np.linspace(0.2, 1.5, 20))  # about local x, file x for up="z"
     k = SEGMENTS.index("right_hand")
@@ -287,8 +287,8 @@ def test_auto_order_avoids_gimbal_lock():
     np.testing.assert_allclose(P, joint_positions(m2)[:, idx], atol=1e-8)
 
 
-def test_non_rigid_skeleton_is_refused():
-    m = make_synthetic_motion(n_frames=6)
+def test_non_rigid_skeleton_is_refused(synthetic_motion):
+    m = synthetic_motion(n_frames=6)
     centers = m.centers.copy()
     centers[3, SEGMENTS.index("left_shank")] += [0.0, 0.0, 2e-5]
     with pytest.raises(ValueError, match="not a rigid skeleton.*'left_shank'.*'left_thigh'"):
@@ -297,8 +297,8 @@ def test_non_rigid_skeleton_is_refused():
     bvh_text(replace(m, centers=centers))
 
 
-def test_bad_input_raises_value_error(tmp_path):
-    m = make_synthetic_motion(n_frames=6)
+def test_bad_input_raises_value_error(synthetic_motion, tmp_path):
+    m = synthetic_motion(n_frames=6)
     with pytest.raises(ValueError, match="motion.anchors must be given"):
         bvh_text(replace(m, anchors=None))
     with pytest.raises(ValueError, match="unit must be one of m, cm"):
@@ -311,7 +311,7 @@ def test_bad_input_raises_value_error(tmp_path):
     times[3] += 0.01
     with pytest.raises(ValueError, match="uniformly spaced"):
         bvh_text(replace(m, times=times))
-    one = make_synthetic_motion(n_frames=1)
+    one = synthetic_motion(n_frames=1)
     with pytest.raises(ValueError, match="frame_time_s must be given"):
         bvh_text(one)
     assert "Frame Time: 0.033333333" in bvh_text(one, frame_time_s=1 / 30)
@@ -322,17 +322,17 @@ def test_bad_input_raises_value_error(tmp_path):
     with pytest.raises(ValueError, match="exactly one root"):
         bvh_text(tiny_motion(), parents=(-1, -1))
     with pytest.raises(ValueError, match="a cycle"):
-        bvh_text(make_synthetic_motion(n_frames=3), parents=(2, 0, 1, -1) + PARENTS[4:])
+        bvh_text(synthetic_motion(n_frames=3), parents=(2, 0, 1, -1) + PARENTS[4:])
     R = m.rotations.copy()
     R[2, 5] *= 1.01
     with pytest.raises(ValueError, match="rotation matrices|proper rotations"):
         bvh_text(replace(m, rotations=R))
 
 
-def test_refuses_to_overwrite(tmp_path):
+def test_refuses_to_overwrite(synthetic_motion, tmp_path):
     path = tmp_path / "out.bvh"
     path.write_text("keep me")
-    m = make_synthetic_motion(n_frames=4)
+    m = synthetic_motion(n_frames=4)
     with pytest.raises(FileExistsError, match="overwrite=True"):
         m.to_bvh(path)
     assert path.read_text() == "keep me"

@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from _render_helpers import synthetic_walk, short_walk
 from mitsuba_scenes.cameras import VIEWS, figure_bounds, figure_height, view_camera, walk_direction
 from mitsuba_scenes.cameras import Camera
 from mitsuba_scenes.scene import describe
@@ -19,14 +18,14 @@ def _ground_angle_deg(camera: Camera, direction: np.ndarray) -> float:
 
 
 @pytest.fixture(scope="module")
-def walk():
-    return short_walk()
+def walk(short_walk):
+    return short_walk
 
 
 @pytest.mark.parametrize("heading", [0.0, 0.6, -2.0])
 @pytest.mark.parametrize("view, angle", [("45", 45.0), ("side", 90.0), ("front", 0.0)])
-def test_view_angle_to_walking_direction(view, angle, heading):
-    motion = synthetic_walk(10, heading_rad=heading)
+def test_view_angle_to_walking_direction(synthetic_figure, view, angle, heading):
+    motion = synthetic_figure(10, heading_rad=heading)
     heading_dir = np.array([math.cos(heading), math.sin(heading), 0.0])
     assert np.allclose(walk_direction(motion), heading_dir, atol=1e-12)
     for track in (True, False):
@@ -63,7 +62,7 @@ def test_tracking_follows_body_fixed_stays(walk):
 
 
 @pytest.mark.parametrize("view", ["45", "side", "front"])
-def test_default_framing(walk, view):
+def test_default_framing(synthetic_figure, walk, view):
     """Tracking: the figure fills about 60 % of the image height. Fixed: every frame's figure is in view."""
     cam = view_camera(walk, 2, view, 160, 120)
     top = np.array([cam.target[0], cam.target[1], figure_height(walk)])
@@ -72,7 +71,7 @@ def test_default_framing(walk, view):
     xy, _ = cam.project(np.stack([top, bottom]))
     frac = (xy[1, 1] - xy[0, 1]) / cam.height
     assert 0.5 < frac < 0.75
-    long_walk = synthetic_walk(60)
+    long_walk = synthetic_figure(60)
     cam = view_camera(long_walk, 0, view, 160, 120, track=False)
     lo, hi = figure_bounds(long_walk)
     pts = np.concatenate([lo, hi])

@@ -1,10 +1,5 @@
-"""Motion.save / Motion.load: npz round trip, atomic no-overwrite writes, validation of loaded files.
-
-``make_synthetic_motion`` (also used by test_bvh.py and test_plot.py) builds a full 16-segment Motion on a
-rigid skeleton by forward kinematics: each segment's joint sits at a constant offset in its parent's frame,
-relative rotations are axis-angle sinusoids (Rodrigues, independent of walker.bvh's Euler code), so the
-anchors and the BVH offsets are exact by construction.
-"""
+"""Motion.save / Motion.load: npz round trip, atomic no-overwrite writes, validation of loaded files (on the
+rigid random skeleton of the ``synthetic_motion`` fixture, conftest.py)."""
 
 from __future__ import annotations
 
@@ -15,77 +10,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from walker import JOINT_GROUPS, PARENTS, SEGMENTS, Motion
-
-CYCLE_S = 1.0
-
-
-def rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations by ``angle`` (...,) radians about the unit ``axis`` (3,)."""
-    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    angle = np.asarray(angle, dtype=float)[..., None, None]
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * (K @ K)
-
-
-def _topological(parents) -> list[int]:
-    order, placed = [], set()
-    while len(order) < len(parents):
-        for k, p in enumerate(parents):
-            if k not in placed and (p == -1 or p in placed):
-                order.append(k)
-                placed.add(k)
-    return order
-
-
-def _phase_labels(frac: np.ndarray) -> np.ndarray:
-    """Leg phase 0..3 at cycle fraction ``frac`` (heel strike at 0, toe off at 0.6)."""
-    return np.select([frac < 0.1, frac < 0.5, frac < 0.6], [0, 1, 2], default=3).astype(np.int64)
-
-
-def make_synthetic_motion(n_frames: int = 26, dt: float = 0.04, seed: int = 0, *, parents=PARENTS,
-                          segments=SEGMENTS, amplitude_rad: float = 0.6) -> Motion:
-    """A Motion on a rigid random skeleton moving sinusoidally; returns it with its true offsets in meta.
-
-    ``meta["offsets_m"]`` holds each joint's offset in its parent's frame (zeros for the root).
-    """
-    rng = np.random.default_rng(seed)
-    S = len(segments)
-    t = np.arange(n_frames) * dt
-    offsets = rng.uniform(-0.3, 0.3, (S, 3))
-    anchors = rng.uniform(-0.2, 0.2, (S, 3))
-    semi_axes = rng.uniform(0.03, 0.2, (S, 3))
-    axes = rng.normal(size=(S, 3))
-    phases = rng.uniform(0, 2 * np.pi, S)
-    R = np.empty((n_frames, S, 3, 3))
-    p = np.empty((n_frames, S, 3))
-    omega = 2 * np.pi / CYCLE_S
-    for k in _topological(parents):
-        rel = rodrigues(axes[k], amplitude_rad * np.sin(omega * t + phases[k]))
-        j = parents[k]
-        if j == -1:
-            offsets[k] = 0.0
-            yaw = rodrigues([0, 0, 1], 0.3 * np.sin(omega * t))
-            R[:, k] = yaw @ rel
-            p[:, k] = np.stack([1.2 * t, 0.05 * np.sin(omega * t), 0.9 + 0.02 * np.cos(2 * omega * t)], -1)
-        else:
-            R[:, k] = R[:, j] @ rel
-            p[:, k] = p[:, j] + np.einsum("fij,j->fi", R[:, j], offsets[k])
-    centers = p - np.einsum("fsij,sj->fsi", R, anchors)
-    root = parents.index(-1)
-    body = np.tile(np.eye(4), (n_frames, 1, 1))
-    body[:, :3, :3] = R[:, root]
-    body[:, :3, 3] = p[:, root]
-    sizes = {"body": 3, "head": 3}
-    joints = {g: np.stack([np.sin(omega * t + 0.5 * i + (np.pi if g.startswith("left") else 0.0))
-                           for i in range(sizes.get(g, 6))], axis=-1) for g in JOINT_GROUPS}
-    frac = (t / CYCLE_S) % 1.0
-    phase = {"right": _phase_labels(frac), "left": _phase_labels((frac + 0.5) % 1.0)}
-    contact = {side: phase[side] != 3 for side in phase}
-    meta = {"speed_m_s": 1.2, "cycle_s": CYCLE_S, "source": "synthetic", "seed": seed,
-            "offsets_m": offsets.tolist(), "flags": [True, False]}
-    return Motion(times=t, segments=tuple(segments), centers=centers, semi_axes=semi_axes, rotations=R,
-                  joints=joints, body=body, phase=phase, contact=contact, anchors=anchors, meta=meta)
+from walker import PARENTS, Motion
 
 
 def assert_motions_equal(a: Motion, b: Motion) -> None:
@@ -103,9 +28,9 @@ def assert_motions_equal(a: Motion, b: Motion) -> None:
     assert dict(a.meta) == dict(b.meta)
 
 
-def test_synthetic_skeleton_is_rigid():
+def test_synthetic_skeleton_is_rigid(synthetic_motion):
     """Guards the fixture: each joint stays at its constant offset in the parent's frame."""
-    m = make_synthetic_motion()
+    m = synthetic_motion()
     p = m.centers + np.einsum("fsij,sj->fsi", m.rotations, m.anchors)
     off = np.asarray(m.meta["offsets_m"])
     for k, j in enumerate(PARENTS):
@@ -114,8 +39,8 @@ def test_synthetic_skeleton_is_rigid():
             np.testing.assert_allclose(local, np.broadcast_to(off[k], local.shape), atol=1e-12)
 
 
-def test_round_trip_is_exact(tmp_path):
-    m = make_synthetic_motion()
+def test_round_trip_is_exact(synthetic_motion, tmp_path):
+    m = synthetic_motion()
     out = m.save(tmp_path / "walk.npz")
     assert out == tmp_path / "walk.npz" and out.is_file()
     back = Motion.load(out)
@@ -124,8 +49,8 @@ def test_round_trip_is_exact(tmp_path):
     assert back.meta["flags"] == [True, False] and back.meta["source"] == "synthetic"
 
 
-def test_round_trip_per_frame_semi_axes_and_no_anchors(tmp_path):
-    m = make_synthetic_motion(n_frames=5)
+def test_round_trip_per_frame_semi_axes_and_no_anchors(synthetic_motion, tmp_path):
+    m = synthetic_motion(n_frames=5)
     semi = np.broadcast_to(m.semi_axes, (5, 16, 3)).copy()
     m2 = Motion(times=m.times, segments=m.segments, centers=m.centers, semi_axes=semi, rotations=m.rotations,
                 joints=m.joints, body=m.body, phase=m.phase, contact=m.contact, anchors=None,
@@ -136,19 +61,19 @@ def test_round_trip_per_frame_semi_axes_and_no_anchors(tmp_path):
     assert back.meta == {"speed_m_s": 1.3, "steps": 2, "arr": [0, 1, 2]}
 
 
-def test_saved_file_needs_no_pickle(tmp_path):
-    path = make_synthetic_motion(n_frames=4).save(tmp_path / "m.npz")
+def test_saved_file_needs_no_pickle(synthetic_motion, tmp_path):
+    path = synthetic_motion(n_frames=4).save(tmp_path / "m.npz")
     with np.load(path, allow_pickle=False) as npz:
         for key in npz.files:
             assert npz[key].dtype != object, key
         meta = json.loads(str(npz["meta_json"]))
-    assert meta["cycle_s"] == CYCLE_S
+    assert meta["cycle_s"] == 1.0
 
 
-def test_refuses_to_overwrite(tmp_path):
+def test_refuses_to_overwrite(synthetic_motion, tmp_path):
     path = tmp_path / "m.npz"
     path.write_bytes(b"precious")
-    m = make_synthetic_motion(n_frames=4)
+    m = synthetic_motion(n_frames=4)
     with pytest.raises(FileExistsError, match="overwrite=True"):
         m.save(path)
     assert path.read_bytes() == b"precious"
@@ -157,8 +82,8 @@ def test_refuses_to_overwrite(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["m.npz"], "no temporary files left behind"
 
 
-def test_failed_write_leaves_nothing(tmp_path):
-    m = make_synthetic_motion(n_frames=4)
+def test_failed_write_leaves_nothing(synthetic_motion, tmp_path):
+    m = synthetic_motion(n_frames=4)
     bad = Motion(times=m.times, segments=m.segments, centers=m.centers, semi_axes=m.semi_axes,
                  rotations=m.rotations, joints=m.joints, body=m.body, phase=m.phase, contact=m.contact,
                  anchors=m.anchors, meta={"model": object()})
@@ -172,9 +97,9 @@ def test_missing_file_raises(tmp_path):
         Motion.load(tmp_path / "absent.npz")
 
 
-def test_missing_folder_raises(tmp_path):
+def test_missing_folder_raises(synthetic_motion, tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
-        make_synthetic_motion(n_frames=3).save(tmp_path / "nope" / "m.npz")
+        synthetic_motion(n_frames=3).save(tmp_path / "nope" / "m.npz")
 
 
 def _rewrite_without(src, dst, key):
@@ -185,16 +110,16 @@ def _rewrite_without(src, dst, key):
 
 @pytest.mark.parametrize("key", ["times", "centers", "rotations", "segments", "meta_json", "format",
                                  "joints.right_leg", "phase.left", "contact.right"])
-def test_missing_key_is_named(tmp_path, key):
-    src = make_synthetic_motion(n_frames=4).save(tmp_path / "m.npz")
+def test_missing_key_is_named(synthetic_motion, tmp_path, key):
+    src = synthetic_motion(n_frames=4).save(tmp_path / "m.npz")
     dst = tmp_path / "cut.npz"
     _rewrite_without(src, dst, key)
     with pytest.raises(ValueError, match=f"missing key '{key}'"):
         Motion.load(dst)
 
 
-def test_wrong_shapes_and_foreign_files_rejected(tmp_path):
-    src = make_synthetic_motion(n_frames=4).save(tmp_path / "m.npz")
+def test_wrong_shapes_and_foreign_files_rejected(synthetic_motion, tmp_path):
+    src = synthetic_motion(n_frames=4).save(tmp_path / "m.npz")
     with np.load(src, allow_pickle=False) as npz:
         arrays = {k: npz[k] for k in npz.files}
     arrays["centers"] = arrays["centers"][:, :15]
@@ -232,10 +157,10 @@ def _meta_json(meta) -> str:
     return json.dumps({k: (v.item() if isinstance(v, np.generic) else v) for k, v in meta.items()})
 
 
-def test_motion_refuses_rotations_that_are_not_rotations():
+def test_motion_refuses_rotations_that_are_not_rotations(synthetic_motion):
     from dataclasses import replace
 
-    m = make_synthetic_motion(n_frames=4)
+    m = synthetic_motion(n_frames=4)
     with pytest.raises(ValueError, match="rotations must be rotation matrices"):
         replace(m, rotations=m.rotations * 2.0)
     mirrored = m.rotations.copy()

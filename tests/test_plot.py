@@ -9,25 +9,24 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from test_motion_io import CYCLE_S, make_synthetic_motion
 from walker.plot import gait_cycle_frames, joint_profiles, plot_joint_profiles
 
 pytest.importorskip("matplotlib")
 
 
-def test_cycle_is_found_from_heel_strikes():
+def test_cycle_is_found_from_heel_strikes(synthetic_motion):
     """Synthetic phases: right heel strike at t = 0 and t = 1 s (cycle 1 s, 0.04 s frames -> frames 0, 25)."""
-    m = make_synthetic_motion(n_frames=60, dt=0.04)
+    m = synthetic_motion(n_frames=60, dt=0.04)
     assert gait_cycle_frames(m, "right") == (0, 25)
     i0, i1 = gait_cycle_frames(m, "left")  # left heel strikes half a cycle later
     assert m.times[i0] == pytest.approx(0.52) and m.times[i1] == pytest.approx(1.52)
 
 
-def test_cycle_falls_back_to_meta_cycle_s():
-    m = make_synthetic_motion(n_frames=60, dt=0.04)
+def test_cycle_falls_back_to_meta_cycle_s(synthetic_motion):
+    m = synthetic_motion(n_frames=60, dt=0.04)
     only_one = {"right": np.where(np.arange(60) < 3, 0, 1), "left": m.phase["left"]}
-    assert gait_cycle_frames(replace(m, phase=only_one), "right") == (0, round(CYCLE_S / 0.04))
-    short = make_synthetic_motion(n_frames=20, dt=0.04)
+    assert gait_cycle_frames(replace(m, phase=only_one), "right") == (0, round(m.meta["cycle_s"] / 0.04))
+    short = synthetic_motion(n_frames=20, dt=0.04)
     with pytest.raises(ValueError, match="less than one gait cycle"):
         gait_cycle_frames(short)
     with pytest.raises(ValueError, match="no gait cycle"):
@@ -36,8 +35,8 @@ def test_cycle_falls_back_to_meta_cycle_s():
         gait_cycle_frames(m, "middle")
 
 
-def test_profiles_are_the_joint_angles_in_degrees():
-    m = make_synthetic_motion(n_frames=60, dt=0.04)
+def test_profiles_are_the_joint_angles_in_degrees(synthetic_motion):
+    m = synthetic_motion(n_frames=60, dt=0.04)
     x, q = joint_profiles(m, "leg")
     assert x[0] == 0.0 and x[-1] == pytest.approx(100.0) and len(x) == 26
     np.testing.assert_allclose(q["right"], np.degrees(m.joints["right_leg"][:26]), atol=1e-12)
@@ -54,10 +53,10 @@ def test_profiles_are_the_joint_angles_in_degrees():
     assert q_all["left"].shape == (60, 6)
 
 
-def test_angles_near_180_degrees_do_not_jump():
+def test_angles_near_180_degrees_do_not_jump(synthetic_motion):
     """A joint oscillating about pi (as hip theta3 = 180 deg - flexion does) wraps in (-pi, pi]; the plot
     shows it continuous around +180 deg."""
-    m = make_synthetic_motion(n_frames=30)
+    m = synthetic_motion(n_frames=30)
     legs = m.joints["right_leg"].copy()
     raw = np.pi + 0.3 * np.sin(np.linspace(0, 2 * np.pi, 30))
     legs[:, 2] = np.angle(np.exp(1j * raw))
@@ -67,8 +66,8 @@ def test_angles_near_180_degrees_do_not_jump():
     np.testing.assert_allclose(q["right"][:, 2], np.degrees(raw), atol=1e-9)
 
 
-def test_figure_layout_and_line_data():
-    m = make_synthetic_motion(n_frames=60, dt=0.04)
+def test_figure_layout_and_line_data(synthetic_motion):
+    m = synthetic_motion(n_frames=60, dt=0.04)
     fig = plot_joint_profiles(m)
     axes = fig.get_axes()
     assert len(axes) == 12
@@ -86,25 +85,25 @@ def test_figure_layout_and_line_data():
 
 
 @pytest.mark.parametrize("suffix,magic", [(".png", b"\x89PNG\r\n\x1a\n"), (".pdf", b"%PDF"), (".svg", b"<?xml")])
-def test_writes_each_format(tmp_path, suffix, magic):
-    m = make_synthetic_motion(n_frames=30)
+def test_writes_each_format(synthetic_motion, tmp_path, suffix, magic):
+    m = synthetic_motion(n_frames=30)
     path = tmp_path / f"profiles{suffix}"
     plot_joint_profiles(m, path, dpi=40, figsize=(6, 5))
     assert path.read_bytes().startswith(magic)
     assert os.listdir(tmp_path) == [path.name]
 
 
-def test_png_size_follows_figsize_and_dpi(tmp_path):
+def test_png_size_follows_figsize_and_dpi(synthetic_motion, tmp_path):
     from PIL import Image
 
     path = tmp_path / "p.png"
-    plot_joint_profiles(make_synthetic_motion(n_frames=30), path, dpi=50, figsize=(8, 6))
+    plot_joint_profiles(synthetic_motion(n_frames=30), path, dpi=50, figsize=(8, 6))
     with Image.open(path) as im:
         assert im.size == (400, 300)
 
 
-def test_bad_input(tmp_path):
-    m = make_synthetic_motion(n_frames=30)
+def test_bad_input(synthetic_motion, tmp_path):
+    m = synthetic_motion(n_frames=30)
     with pytest.raises(ValueError, match=r"path must end in one of \.png, \.pdf, \.svg"):
         plot_joint_profiles(m, tmp_path / "p.jpg")
     with pytest.raises(ValueError, match="limbs must be distinct names"):
@@ -122,12 +121,12 @@ def test_bad_input(tmp_path):
     assert (tmp_path / "p.png").read_bytes().startswith(b"\x89PNG")
 
 
-def test_missing_matplotlib_names_the_extra(monkeypatch):
+def test_missing_matplotlib_names_the_extra(synthetic_motion, monkeypatch):
     for name in [n for n in sys.modules if n == "matplotlib" or n.startswith("matplotlib.")]:
         monkeypatch.setitem(sys.modules, name, None)
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     with pytest.raises(ImportError, match=r'pip install "walker\[plot\]"'):
-        plot_joint_profiles(make_synthetic_motion(n_frames=30))
+        plot_joint_profiles(synthetic_motion(n_frames=30))
 
 
 def test_real_walk_cycle_and_toe_off():

@@ -7,7 +7,6 @@ import sys
 import numpy as np
 import pytest
 
-from _render_helpers import short_walk
 from mitsuba_scenes import reference
 from mitsuba_scenes.cameras import Camera
 from mitsuba_scenes.scene import Floor, FrameScene, describe
@@ -126,8 +125,8 @@ def test_nearest_hit_and_near_clip():
     assert reference.render(_scene([(0.004, 0, 0)], [(0.003,) * 3], camera=cam_fine)).segment_id[10, 10] == 0
 
 
-def test_walk_frame_ids_and_outputs():
-    walk = short_walk()
+def test_walk_frame_ids_and_outputs(short_walk):
+    walk = short_walk
     s = describe(walk, 0, "45", 64, 48)
     img = reference.render(s)
     assert img.radiance.shape == (48, 64, 3) and img.depth.shape == (48, 64)

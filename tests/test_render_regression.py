@@ -34,7 +34,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _render_helpers import short_walk
 from mitsuba_scenes import reference
 from mitsuba_scenes.scene import describe
 
@@ -145,8 +144,8 @@ def assert_matches(img, ids, ref, tmp_path: Path, name: str) -> Comparison:
 
 
 @pytest.fixture(scope="module")
-def walk():
-    return short_walk()
+def walk(short_walk):
+    return short_walk
 
 
 def _frames(n):

@@ -8,7 +8,6 @@ import sys
 import numpy as np
 import pytest
 
-from _render_helpers import short_walk
 from mitsuba_scenes.cameras import walk_direction
 from mitsuba_scenes.cameras import Camera
 from mitsuba_scenes.scene import DEFAULT_COLORS, FLOOR_COLOR, Floor, FrameScene, describe
@@ -16,8 +15,8 @@ from walker import SEGMENTS
 
 
 @pytest.fixture(scope="module")
-def walk():
-    return short_walk()
+def walk(short_walk):
+    return short_walk
 
 
 def test_describe_copies_the_frame(walk):

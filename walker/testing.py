@@ -7,7 +7,7 @@ import numpy as np
 from .dh import wrap_angle
 from .path import Path
 
-__all__ = ["assert_pose_equal", "assert_angles_equal", "CONSTRAINT_WALKS"]
+__all__ = ["assert_pose_equal", "assert_angles_equal", "axis_angle_matrices", "CONSTRAINT_WALKS"]
 
 _ARC = np.linspace(0.0, 1.6, 17)
 
@@ -65,3 +65,12 @@ def assert_angles_equal(actual, desired, *, atol_rad: float = 1e-9, err_msg: str
         i = int(np.argmax(np.ravel(diff)))
         raise AssertionError(f"angles differ mod 2 pi by up to {np.ravel(diff)[i]:.3g} rad at flat index {i} "
                              f"(atol {atol_rad:g}) {err_msg}")
+
+
+def axis_angle_matrices(axis, angle_rad) -> np.ndarray:
+    """Rotations (..., 3, 3) by ``angle_rad`` (...) about the ``axis`` (3,) (normalised here), by Rodrigues'
+    formula I + sin(a) K + (1 - cos(a)) K^2: an oracle independent of walker's own rotation builders."""
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    a = np.asarray(angle_rad, dtype=np.float64)[..., None, None]
+    return np.eye(3) + np.sin(a) * K + (1.0 - np.cos(a)) * (K @ K)

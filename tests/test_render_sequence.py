@@ -216,9 +216,20 @@ def test_frames_are_named_by_motion_index(motion, tmp_path):
     assert read_exr(files[0]).attributes["frame"] == 3
 
 
-def test_default_workers_choice():
-    assert default_workers(3, 640, 480) == 1
-    assert default_workers(100, 640, 480) >= 1
+@pytest.mark.parametrize("cores, n_frames, size, want", [
+    (4, 100, (640, 480), 4),   # enough work: one single-threaded worker per core
+    (4, 3, (3840, 2160), 3),   # no more workers than frames
+    (4, 3, (640, 480), 1),     # too little work to pay for starting a pool
+    (4, 100, (32, 24), 1),
+    (1, 100, (640, 480), 1),   # one core: render in this process
+    (None, 100, (640, 480), 1),  # os.cpu_count() unknown
+])
+def test_default_workers_choice(monkeypatch, cores, n_frames, size, want):
+    monkeypatch.setattr(render_mod.os, "cpu_count", lambda: cores)
+    assert default_workers(n_frames, *size) == want
+
+
+def test_frame_filenames_are_padded_to_the_motion_length():
     assert frame_filename(7, 100) == "frame_0007.exr" and frame_filename(7, 20000) == "frame_00007.exr"
 
 

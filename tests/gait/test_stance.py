@@ -1,0 +1,86 @@
+"""walker.gait.stance: the heel-strike roll, the flat foot and the push-off heel rise solved from the knee."""
+
+import numpy as np
+import pytest
+
+import walker
+from walker._geometry import lowest_point_z
+from walker.dh import wrap_angle
+from walker.gait.footprints import T_FOOT_FLAT
+from walker.gait.knee import push_off_knee
+from walker.gait.plan import GaitPlan
+from walker.gait.stance import PUSH_OFF_DORSIFLEXION_MAX_RAD, heel_down_pose
+from walker.testing import CONSTRAINT_WALKS
+
+STRAIGHT = [name for name, w in CONSTRAINT_WALKS.items() if w[3] is None]
+
+
+@pytest.fixture(scope="module")
+def plan():
+    model = walker.HumanModel(1.75)
+    return GaitPlan.build(model, walker.Path.straight(), 1.3, 6, periodic=True)
+
+
+def _foot_lowest_z(plan, T_F2W):
+    roll = plan.feet["right"].stance.roll
+    R = T_F2W[..., :3, :3]
+    centre = T_F2W[..., :3, 3] + np.einsum("...ij,j->...i", R, roll.centre_m)
+    return lowest_point_z(centre, R, roll.semi_axes_m)
+
+
+def test_heel_down_pose_rolls_from_toe_up_to_flat(plan):
+    st = plan.feet["right"].stance
+    t = np.linspace(0.0, 0.3, 61)
+    T = heel_down_pose(st.footprints, st.roll, np.ones_like(t), t)
+    pitch = st.roll.pitch_of(T)
+    p_hs = st.footprints.timing(1.0)[3]
+    assert pitch[0] == pytest.approx(-p_hs, abs=1e-12) and np.rad2deg(p_hs) > 5.0  # toe up at heel strike
+    np.testing.assert_allclose(pitch[t >= T_FOOT_FLAT], 0.0, atol=1e-15)            # flat from foot flat on
+    assert np.all(np.diff(pitch) >= -1e-15)
+    np.testing.assert_allclose(_foot_lowest_z(plan, T), 0.0, atol=1e-6)             # rolling on the floor
+
+
+def test_push_off_knee_reaches_its_target(plan):
+    """Where the heel is up, the leg's knee (from the hip-ankle distance) is at least the push-off target:
+    the heel rises so the trailing knee follows its smooth rise instead of a fixed pitch profile."""
+    st = plan.feet["right"].stance
+    _, t_to, t_ho, _ = st.footprints.timing(1.0)
+    t = np.linspace(t_ho, t_to, 80)
+    T, up = st.solve(np.ones_like(t), t)
+    assert up[-1] and up.sum() > 40
+    T_B, q_b, _ = st.pelvis.body(1.0 + t)
+    d = np.linalg.norm(st.roll.ankle_of(T) - st.leg.hip(st.model, "right", T_B, q_b), axis=-1)
+    knee = st.leg.knee(d)
+    assert np.all(knee[up] >= push_off_knee(t[up], t_ho, t_to) - 1e-3)
+    np.testing.assert_allclose(_foot_lowest_z(plan, T), 0.0, atol=1e-6)             # on the toe, on the floor
+
+
+def _dorsiflexion_deg(model, m, side):
+    """Sagittal ankle dorsiflexion from the leg joints: theta5 + foot slope (right leg's convention)."""
+    q = m.joints[f"{side}_leg"]
+    if side == "left":
+        q = model.right_leg.mirror_joints(q)
+    return np.rad2deg(wrap_angle(q[:, 4] + model.foot_slope))
+
+
+@pytest.mark.parametrize("name", STRAIGHT)
+def test_push_off_dorsiflexion_stays_within_the_planners_cap(name):
+    """The heel rises at the latest where the ankle reaches the planner's 17 deg (measured on the leg joints:
+    at most 16.9 deg, at 1.8 m/s for a 1.5 m walker; with a 25 deg cap 17.6 deg). Peak dorsiflexion in adult walking
+    is about 10-15 deg in terminal stance (Perry & Burnfield 2010)."""
+    height, speed, steps, _ = CONSTRAINT_WALKS[name]
+    model = walker.HumanModel(height)
+    m = walker.walk(model, speed, steps, 40)
+    for side in ("right", "left"):
+        push = m.phase[side] == 2
+        assert push.sum() > 10
+        assert _dorsiflexion_deg(model, m, side)[push].max() <= 17.0 + 0.1
+
+
+def test_the_dorsiflexion_cap_lies_inside_the_ankles_normal_range():
+    """The model's ankle allows 20 deg of dorsiflexion (AAOS 1965 normal range); the planner stays below it,
+    leaving room for the 3-D ankle angle on turns, which exceeds the sagittal cap by up to 1.3 deg."""
+    model = walker.HumanModel(1.75)
+    limit_deg = np.rad2deg(model.right_leg.limits[4, 1] + model.foot_slope)
+    assert limit_deg == pytest.approx(20.0)
+    assert np.rad2deg(PUSH_OFF_DORSIFLEXION_MAX_RAD) <= limit_deg - 2.0

@@ -1,0 +1,101 @@
+"""walker.gait.walk: argument checks, the Motion contract, progression along the path, the leg phases."""
+
+import numpy as np
+import pytest
+
+import walker
+from walker import gait
+
+
+@pytest.fixture(scope="module")
+def model():
+    return walker.HumanModel(1.75)
+
+
+# -------------------------------------------------------------------------------------------- validation
+@pytest.mark.parametrize("kw, match", [
+    ({"speed": 0.0}, r"speed must be in \[0\.4\d+, 2\.1\d+\] m/s"),
+    ({"speed": -1.0}, r"speed must be in \["),
+    ({"speed": 3.0}, r"speed must be in \["),
+    ({"speed": np.nan}, "speed must be in"),
+    ({"speed": "fast"}, "speed must be a number"),
+    ({"steps": 0}, r"steps must be an integer in \[1,"),
+    ({"steps": 2.5}, "steps must be an integer"),
+    ({"samples_per_step": 1}, r"samples_per_step must be an integer in \[2,"),
+    ({"samples_per_step": True}, "samples_per_step must be an integer"),
+    ({"path": [[0, 0], [1, 0]]}, "path must be a walker.Path"),
+    ({"symmetric": "yes"}, "symmetric must be"),
+])
+def test_walk_rejects_bad_input(model, kw, match):
+    args = {"speed": 1.3, "steps": 2, "samples_per_step": 10, **kw}
+    with pytest.raises(ValueError, match=match):
+        walker.walk(model, **args)
+
+
+def test_walk_rejects_bad_model_and_path_speeds(model):
+    with pytest.raises(ValueError, match="model must be a walker.HumanModel"):
+        walker.walk("model", 1.3, 2)
+    with pytest.raises(ValueError, match=r"path speeds must be in \["):
+        walker.walk(model, 1.3, 2, path=walker.Path([[0, 0], [5, 0], [9, 0]], [1.3, 2.9]))
+    with pytest.raises(ValueError, match="symmetric must be False or None"):
+        walker.walk(model, 1.3, 2, path=walker.Path([[0, 0], [5, 0], [9, 3]], 1.3), symmetric=True)
+
+
+# ------------------------------------------------------------------------------------------- contract
+def test_motion_contract(model):
+    steps, sps = 3, 12
+    m = walker.walk(model, 1.3, steps, sps)
+    F = steps * sps + 1
+    assert m.n_frames == F
+    assert m.segments == walker.SEGMENTS
+    assert m.centers.shape == (F, 16, 3) and m.rotations.shape == (F, 16, 3, 3)
+    assert m.body.shape == (F, 4, 4)
+    for k in ("right_leg", "left_leg", "right_arm", "left_arm"):
+        assert m.joints[k].shape == (F, 6)
+    assert m.joints["body"].shape == (F, 3) and m.joints["head"].shape == (F, 3)
+    assert gait.PHASES == ("heel_strike", "foot_flat", "push_off", "swing")
+    for side in ("right", "left"):
+        assert m.phase[side].shape == (F,) and set(np.unique(m.phase[side])) == {0, 1, 2, 3}
+        np.testing.assert_array_equal(m.contact[side], m.phase[side] < 3)
+    # times: seconds, uniform for a uniform walk, one cycle = meta cycle_s
+    dt = np.diff(m.times)
+    np.testing.assert_allclose(dt, m.meta["cycle_s"] / (2 * sps), rtol=1e-12)
+    assert m.meta["symmetric"] is True and m.meta["uniform_time"] is True
+    # rotations are proper rotations
+    RtR = np.einsum("...ji,...jk->...ik", m.rotations, m.rotations)
+    np.testing.assert_allclose(RtR, np.broadcast_to(np.eye(3), RtR.shape), atol=1e-12)
+    # the ellipsoids are the model's
+    np.testing.assert_array_equal(m.semi_axes, model.semi_axes)
+    np.testing.assert_array_equal(m.anchors, model.anchors)
+    # consistent with the model's forward kinematics
+    c, R = model.segment_poses(m.joints, m.body)
+    np.testing.assert_allclose(m.centers, c, atol=1e-9)
+    np.testing.assert_allclose(m.rotations, R, atol=1e-9)
+
+
+def test_walk_advances_one_stride_per_cycle_along_the_path(model):
+    m = walker.walk(model, 1.3, 4, 10)
+    stride = m.meta["stride_m"]
+    np.testing.assert_allclose(m.body[20, :3, 3] - m.body[0, :3, 3], [stride, 0, 0], atol=1e-12)
+    assert m.meta["step_m"] == pytest.approx(stride / 2)
+    # heading of {B}: along +x on the default path
+    np.testing.assert_allclose(m.body[:, :3, 0][:, 1], 0.0, atol=1e-12)
+
+
+def test_phase_sequence_and_half_cycle_offset(model):
+    """Phases run 0 -> 1 -> 2 -> 3 -> 0 for each foot, and the left foot is half a cycle behind (Section 4.1)."""
+    sps = 20
+    m = walker.walk(model, 1.3, 4, sps)
+    for side in ("right", "left"):
+        p = m.phase[side]
+        change = p[1:] != p[:-1]
+        assert np.all((p[1:][change] - p[:-1][change]) % 4 == 1)
+    np.testing.assert_array_equal(m.phase["left"][:-sps], m.phase["right"][sps:])
+    assert m.phase["right"][0] == 0  # the walk starts at a right heel strike
+
+
+def test_an_infeasible_zigzag_path_says_what_to_change():
+    """A 0.3 m zigzag needs turns no leg can make: a ValueError that names the remedy, not a traceback."""
+    zigzag = walker.Path(np.c_[np.arange(10) * 0.3, 0.2 * (np.arange(10) % 2)])
+    with pytest.raises(ValueError, match="not feasible.*corner_radius"):
+        walker.walk(walker.HumanModel(), 1.3, 10, path=zigzag)

@@ -57,9 +57,9 @@ class LegReach:
         return np.stack([a_th, a_th - a_sh], -1)
 
     def hip_ceiling(self, hips, ankles, knee) -> np.ndarray:
-        """Highest height of {B} (metres, replacing the height the hips were computed at) at which hips
-        (..., 3) reach ankles (..., 3) with the knee flexed by ``knee`` (radians, broadcast); NaN where an
-        ankle is out of horizontal reach."""
+        """Highest height of {B} (metres) at which hips (..., 3), computed with {B} at height 0, reach ankles
+        (..., 3) with the knee flexed by ``knee`` (radians, broadcast); NaN where an ankle is out of
+        horizontal reach."""
         reach = self.distance(knee)
         d = ankles - hips
         horiz2 = d[..., 0] ** 2 + d[..., 1] ** 2

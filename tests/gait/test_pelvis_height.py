@@ -1,0 +1,60 @@
+"""walker.gait.pelvis_height: the height of {B} planned from the stance legs."""
+
+import numpy as np
+import pytest
+
+import walker
+from walker.gait.knee import KNEE_MIN_FLEXION_RAD
+from walker.gait.plan import GaitPlan
+from walker.gait.pelvis import PelvisPlan
+from walker.gait.pelvis_height import CAP_RV, HeightPlanner
+
+
+@pytest.fixture(scope="module", params=[(1.75, 1.3), (1.5, 1.8)], ids=["175_13", "150_18"])
+def plan(request):
+    height, speed = request.param
+    model = walker.HumanModel(height)
+    return GaitPlan.build(model, walker.Path.straight(), speed, 6, periodic=True)
+
+
+def test_height_is_c1_and_periodic_per_step(plan):
+    """C1 everywhere, also across heel strikes (phi = j/2), and the two steps of a cycle alike."""
+    h = plan.pelvis.height
+    phi = np.arange(1, 800) / 400  # the planning grid's knots, heel strikes among them (every 200th)
+    e = 1e-7
+    left, right = (h(phi) - h(phi - e)) / e, (h(phi + e) - h(phi)) / e
+    np.testing.assert_allclose(left, right, atol=1e-3)  # a kink would differ by O(0.1 m/cycle)
+    z = h(np.linspace(0.0, 2.0, 8001))
+    np.testing.assert_allclose(h(np.linspace(0.5, 2.5, 8001)), z, atol=1e-12)
+    assert 0.02 < np.ptp(z) < 0.08  # peak to peak 4.0 cm at 1.3 m/s (adult COM: 4-5 cm), 7.1 at 1.8 m/s
+
+
+def test_the_landing_knee_starts_at_its_minimum(plan):
+    """At each heel strike the landing leg reaches its foot with the knee at KNEE_MIN_FLEXION_RAD."""
+    model = plan.model
+    for side, phi in (("right", 1.0), ("left", 1.5)):
+        st = plan.feet[side].stance
+        k = np.floor(phi - (0.5 if side == "left" else 0.0))
+        T_F = st.pose(k, 0.0)
+        T_B, q_b, _ = plan.pelvis.body(phi)
+        d = np.linalg.norm(st.roll.ankle_of(T_F) - st.leg.hip(model, side, T_B, q_b))
+        assert st.leg.knee(d) == pytest.approx(KNEE_MIN_FLEXION_RAD, abs=np.deg2rad(0.05))
+
+
+def _planner(height, speed):
+    model = walker.HumanModel(height)
+    plan = GaitPlan.build(model, walker.Path.straight(), speed, 4, periodic=True)
+    st = plan.feet["right"].stance
+    footprints = {side: plan.feet[side].stance.footprints for side in plan.feet}
+    return HeightPlanner(model, PelvisPlan(plan.progression), footprints, st.roll, st.leg)
+
+
+def test_the_trailing_cap_only_acts_on_long_strides():
+    """Below CAP_RV[0] the cap has no weight, so the heights are the stance legs' own; on a long stride the
+    cap is weighted fully in double support (the landing knee flexes more)."""
+    j, t = np.zeros(101), np.linspace(0.0, 0.5, 101)
+    slow = walker.HumanModel(1.95)
+    *_, cap_w = _planner(1.95, 0.95 * CAP_RV[0] * slow.hip_height).step_heights(j, t)
+    np.testing.assert_array_equal(cap_w, 0.0)
+    *_, cap, cap_w = _planner(1.5, 1.8).step_heights(j, t)
+    assert cap_w.max() > 0.9 and np.isfinite(cap[t < 0.1]).all()

@@ -1,0 +1,57 @@
+"""walker.gait.swing: the swing foot joins the stance poses at both ends and clears the floor."""
+
+import numpy as np
+import pytest
+
+import walker
+from walker._geometry import lowest_point_z
+from walker.gait.plan import GaitPlan
+from walker.gait.swing import SWING_CLEARANCE_PER_M
+from walker.testing import assert_pose_equal
+
+
+@pytest.fixture(scope="module", params=["straight", "turn"])
+def foot(request):
+    model = walker.HumanModel(1.75)
+    path = walker.Path.straight() if request.param == "straight" else walker.Path([[0, 0], [2, 0], [4, 2]], 1.3)
+    plan = GaitPlan.build(model, path, 1.3, 8, periodic=request.param == "straight")
+    return plan.feet["right"]
+
+
+def test_swing_joins_the_stance_poses_in_value_and_rate(foot):
+    st, sw = foot.stance, foot.swing
+    k = 1.0
+    t_to = float(st.footprints.timing(k)[1])
+    assert_pose_equal(sw.pose(k, t_to), st.pose(k, t_to), atol_m=1e-12, atol_rad=1e-12)
+    assert_pose_equal(sw.pose(k, 1.0), st.pose(k + 1, 0.0), atol_m=1e-12, atol_rad=1e-12)
+    # rates (metres per cycle) by one-sided quadratic fits over 0.002-0.02 cycles on either side of each end
+    # (the push-off pitch is a 0.0013 deg bisection, too coarse for tiny differences): the foot's velocity
+    # changes by a few percent of its peak swing speed at most
+    hs = np.linspace(2e-3, 2e-2, 10)
+
+    def rate(pose, t0, sign):
+        x = np.array([pose(t0 + sign * h)[:3, 3] for h in hs]) - pose(t0)[:3, 3]
+        return np.linalg.lstsq(np.c_[hs, hs ** 2], sign * x, rcond=None)[0][0]
+
+    u = np.linspace(0.0, 1.0, 201)
+    x = np.array([sw.pose(k, t_to + v * (1 - t_to))[:3, 3] for v in u])
+    peak = np.linalg.norm(np.diff(x, axis=0), axis=1).max() / ((u[1] - u[0]) * (1 - t_to))
+    jump_off = rate(lambda t: sw.pose(k, t), t_to, 1) - rate(lambda t: st.pose(k, t), t_to, -1)
+    jump_on = rate(lambda t: st.pose(k + 1, t - 1.0), 1.0, 1) - rate(lambda t: sw.pose(k, t), 1.0, -1)
+    assert peak > 2.0  # metres per cycle
+    assert np.linalg.norm(jump_off) < 0.05 * peak and np.linalg.norm(jump_on) < 0.05 * peak
+
+
+def test_swing_foot_clears_the_floor(foot):
+    """Away from its ends (where the fade holds the stance poses) the foot's lowest point is at least the
+    planned clearance, 1.5 cm x sin(pi u) at 1.75 m stature (adult minimum toe clearance 1-2 cm)."""
+    st, sw = foot.stance, foot.swing
+    k = 1.0
+    t_to = float(st.footprints.timing(k)[1])
+    u = np.linspace(0.25, 0.75, 51)
+    T = sw.pose(np.full_like(u, k), t_to + u * (1 - t_to))
+    R = T[..., :3, :3]
+    low = lowest_point_z(T[..., :3, 3] + np.einsum("...ij,j->...i", R, st.roll.centre_m), R, st.roll.semi_axes_m)
+    need = SWING_CLEARANCE_PER_M * st.model.height * np.sin(np.pi * u)
+    assert np.all(low >= need - 2e-3)
+    assert low.min() > 0.005

@@ -22,7 +22,7 @@ import numpy as np
 
 from .validation import check_range, check_shape, check_transform
 
-__all__ = ["ChainTrack", "track", "rotation_vector"]
+__all__ = ["ChainTrack", "track"]
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,8 +23,7 @@ import numpy as np
 from .._curves import pchip_rows
 
 __all__ = ["RV_RANGE", "CycleLaws", "speed_range", "cycle_laws", "pelvis_translation", "pelvis_rotation",
-           "thorax_torsion", "sagittal_angles", "REGIME_C_RV", "HIP_POINTS", "KNEE_POINTS", "ANKLE_POINTS",
-           "THORAX_TORSION_POINTS"]
+           "thorax_torsion", "sagittal_angles", "REGIME_C_RV", "HIP_POINTS", "KNEE_POINTS", "ANKLE_POINTS"]
 
 #: Normalised speeds rv = v / Ht (1/s) accepted by ``walk``: Boulic's regimes b and c (rv >= 0.5, where
 #: the laws do not depend on the low-speed regime a) up to 2.3, above which the stance leg of this model can

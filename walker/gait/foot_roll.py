@@ -16,7 +16,7 @@ import numpy as np
 
 from .._geometry import pose, rot_y, rot_z
 
-__all__ = ["FootRoll", "pivot_share", "PIVOT_GAIN", "PIVOT_END", "ROLL_TABLE_SAMPLES"]
+__all__ = ["FootRoll", "pivot_share", "PIVOT_GAIN", "PIVOT_END"]
 
 #: Pitch samples over [-90, 90] deg of the table of rolled arc length (0.045 deg apart; the arc length is
 #: interpolated linearly between them).

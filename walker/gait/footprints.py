@@ -20,8 +20,7 @@ from .boulic import cycle_laws, sagittal_angles
 from .foot_roll import FootRoll
 from .progression import Progression
 
-__all__ = ["Footprints", "PHASE_OFFSET", "T_FOOT_FLAT", "T_OVER_ANKLE", "T_OVER_ANKLE_SLOPE",
-           "HEEL_OFF_LEAD", "HEEL_STRIKE_PITCH_MAX_RAD", "MIN_FLAT_FOOT_T"]
+__all__ = ["Footprints", "t_over_ankle", "PHASE_OFFSET", "T_FOOT_FLAT", "HEEL_STRIKE_PITCH_MAX_RAD"]
 
 #: Global phase of each foot's heel strike within a cycle: the left foot half a cycle after the right.
 PHASE_OFFSET = {"right": 0.0, "left": 0.5}
@@ -30,11 +29,12 @@ PHASE_OFFSET = {"right": 0.0, "left": 0.5}
 T_FOOT_FLAT = 0.08
 
 #: Stance time at which the flat foot's ankle lies below the hip's mean track (places the footprints), and
-#: its growth per unit rv above rv = 1.5. Early enough that the landing leg is not too steep at heel strike
-#: (the pelvis would have to drop before it), later at long strides so the trailing foot keeps its reach at
-#: toe off.
+#: its growth per unit rv above rv = T_OVER_ANKLE_RV. Early enough that the landing leg is not too steep at
+#: heel strike (the pelvis would have to drop before it), later at long strides so the trailing foot keeps
+#: its reach at toe off.
 T_OVER_ANKLE = 0.2
 T_OVER_ANKLE_SLOPE = 0.025
+T_OVER_ANKLE_RV = 1.5
 
 #: Horizontal lead of the hip over the flat foot's ankle at which the push-off knee target starts to rise,
 #: in units of Ht (~12 deg of shank lean).
@@ -49,8 +49,9 @@ HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
 
 def t_over_ankle(rv) -> np.ndarray:
     """Stance time at which the flat foot's ankle lies below the hip's mean track: T_OVER_ANKLE, later
-    above rv = 1.5 by T_OVER_ANKLE_SLOPE per unit rv (long strides: the trailing foot nearer)."""
-    return T_OVER_ANKLE + T_OVER_ANKLE_SLOPE * np.clip(np.asarray(rv, dtype=np.float64) - 1.5, 0.0, None)
+    above T_OVER_ANKLE_RV by T_OVER_ANKLE_SLOPE per unit rv (long strides: the trailing foot nearer)."""
+    rv = np.asarray(rv, dtype=np.float64)
+    return T_OVER_ANKLE + T_OVER_ANKLE_SLOPE * np.clip(rv - T_OVER_ANKLE_RV, 0.0, None)
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +87,7 @@ class Footprints:
         """The stances ``cycles`` of foot ``side``, ``step_width_m`` apart from the other foot's."""
         off = PHASE_OFFSET[side]
         k = np.asarray(cycles, dtype=np.float64)
-        rv = progression.rv_at_phi(k + off + 0.5)
+        rv = progression.rv_at_phi(k + off + 0.5)  # the cycle's speed at its middle
         laws = cycle_laws(rv)
         t_to = laws.stance_fraction
         ang = sagittal_angles(0.0, rv, t_to)

@@ -14,8 +14,8 @@ import numpy as np
 
 from .boulic import REGIME_C_RV
 
-__all__ = ["KNEE_MIN_FLEXION_RAD", "LOADING_KNEE_RAD", "LOADING_KNEE_GROWTH_RAD", "LOADING_END",
-           "KNEE_TOE_OFF_RAD", "PUSH_OFF_KNEE_POWER", "PUSH_OFF_SMOOTH_RAD", "stance_knee", "push_off_knee"]
+__all__ = ["KNEE_MIN_FLEXION_RAD", "LOADING_END", "KNEE_TOE_OFF_RAD", "PUSH_OFF_SMOOTH_RAD", "stance_knee",
+           "push_off_knee"]
 
 #: Knee flexion of the leading stance leg at heel strike and after its loading response (norm 0-5 deg at
 #: initial contact; Boulic's knee: 3 deg).

@@ -34,9 +34,7 @@ from .leg_reach import LegReach
 from .pelvis import PelvisPlan
 from .stance import BISECTIONS, PUSH_OFF_PITCH_MAX_RAD, heel_down_pose, push_off_yaw
 
-__all__ = ["HeightPlanner", "plan_pelvis_height", "TRAIL_START", "BRIDGE_START", "PUSH_OFF_DORSIFLEXION_RAD",
-           "TRAIL_SMOOTH_M", "PUSH_OFF_PITCH_CAP_RAD", "CAP_SMOOTH_M", "CAP_GROWTH", "CAP_MAX_DROP_M", "CAP_RV",
-           "CAP_BEFORE_HEEL_OFF", "CAP_AFTER_TOE_OFF", "HEIGHT_GRID_PER_CYCLE"]
+__all__ = ["HeightPlanner", "plan_pelvis_height", "CAP_RV"]
 
 #: Step time by which the loading-response height has blended into the heel-rise construction, and the
 #: ankle dorsiflexion of that construction.

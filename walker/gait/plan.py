@@ -23,7 +23,7 @@ from .progression import Progression
 from .stance import Stance
 from .swing import Swing
 
-__all__ = ["GaitPlan", "SIDES", "CYCLES_BEFORE", "CYCLES_AFTER"]
+__all__ = ["GaitPlan", "SIDES"]
 
 SIDES = ("right", "left")
 

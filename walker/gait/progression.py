@@ -16,7 +16,7 @@ import numpy as np
 from ..path import Path
 from .boulic import cycle_laws
 
-__all__ = ["Progression", "TABLE_SPACING_M", "TABLE_MARGIN_CYCLES"]
+__all__ = ["Progression"]
 
 #: Arc-length spacing of the phase and time tables of a walk with speed changes (trapezoidal integration of
 #: dphi/ds = 1 / stride and dt/ds = 1 / v; the speed changes over metres, so 5 mm resolves it).

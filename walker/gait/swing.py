@@ -21,8 +21,7 @@ from .boulic import sagittal_angles
 from .footprints import PHASE_OFFSET
 from .stance import Stance
 
-__all__ = ["Swing", "SWING_CLEARANCE_PER_M", "BLEND_ORDER", "CLEARANCE_SMOOTH_M", "CLEARANCE_FADE_ORDER",
-           "END_RATE_STEP"]
+__all__ = ["Swing", "SWING_CLEARANCE_PER_M"]
 
 #: Least height of the swing foot's lowest point at mid-swing per metre of stature (a sine bump along the
 #: swing): ~1.5 cm minimum toe clearance at 1.75 m (adult minimum toe clearance 1-2 cm; Winter 1992,

@@ -35,8 +35,8 @@ class FootTrack:
         local = phi - PHASE_OFFSET[self.stance.side]
         k = np.floor(local)
         t = local - k
-        t_to = self.stance.footprints.timing(k)[1]
-        T_st, push = self.stance.solve(k, np.minimum(t, t_to))
-        label = np.where(t < T_FOOT_FLAT, 0, np.where(t >= t_to, 3, np.where(push, 2, 1)))
-        T = np.where((label < 3)[..., None, None], T_st, self.swing.pose(k, np.maximum(t, t_to)))
+        t_toe_off = self.stance.footprints.timing(k)[1]
+        T_st, push = self.stance.solve(k, np.minimum(t, t_toe_off))
+        label = np.where(t < T_FOOT_FLAT, 0, np.where(t >= t_toe_off, 3, np.where(push, 2, 1)))
+        T = np.where((label < 3)[..., None, None], T_st, self.swing.pose(k, np.maximum(t, t_toe_off)))
         return T, label, label < 3

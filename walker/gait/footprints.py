@@ -89,11 +89,11 @@ class Footprints:
         k = np.asarray(cycles, dtype=np.float64)
         rv = progression.rv_at_phi(k + off + 0.5)  # the cycle's speed at its middle
         laws = cycle_laws(rv)
-        t_to = laws.stance_fraction
-        ang = sagittal_angles(0.0, rv, t_to)
+        t_toe_off = laws.stance_fraction
+        ang = sagittal_angles(0.0, rv, t_toe_off)
         pitch = np.minimum(ang[..., 0] - ang[..., 1] + ang[..., 2], HEEL_STRIKE_PITCH_MAX_RAD)
-        t_ho = np.clip(t_over_ankle(rv) + HEEL_OFF_LEAD / laws.rel_stride, T_FOOT_FLAT + MIN_FLAT_FOOT_T,
-                       1.0 - t_to)
+        t_heel_off = np.clip(t_over_ankle(rv) + HEEL_OFF_LEAD / laws.rel_stride, T_FOOT_FLAT + MIN_FLAT_FOOT_T,
+                       1.0 - t_toe_off)
         xy, psi = progression.path.pose_at(progression.s_of_phi(k + off + t_over_ankle(rv)))
         left = np.stack([-np.sin(psi), np.cos(psi)], -1)
         sgn = -1.0 if side == "right" else 1.0
@@ -101,7 +101,7 @@ class Footprints:
         back = roll.ankle_m[0] - roll.centre_m[0]  # ellipsoid centre relative to the ankle, along the foot
         contact = np.zeros(np.shape(psi) + (3,))
         contact[..., :2] = ankle - back * np.stack([np.cos(psi), np.sin(psi)], -1)
-        return cls(side=side, first_cycle=int(cycles[0]), rv=rv, t_toe_off=t_to, t_heel_off=t_ho,
+        return cls(side=side, first_cycle=int(cycles[0]), rv=rv, t_toe_off=t_toe_off, t_heel_off=t_heel_off,
                    heel_strike_pitch_rad=pitch, contact_m=contact, heading=psi)
 
     def _index(self, k) -> np.ndarray:

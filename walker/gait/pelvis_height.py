@@ -204,11 +204,11 @@ class HeightPlanner:
         if np.any(sel):
             d = SLOPE_STEP
             ks, ts = k_own[sel], t_own[sel]
-            t_to_s = fp.timing(ks)[1]
+            toe_off = fp.timing(ks)[1]
             ku, inv = np.unique(ks, return_inverse=True)
-            c_in = self._cap_in_stance(fp, ks, np.minimum(ts, t_to_s))
+            c_in = self._cap_in_stance(fp, ks, np.minimum(ts, toe_off))
             c_end = self._cap_in_stance(fp, ku, fp.timing(ku)[1] - d)[inv.reshape(-1)]
-            dt_own = np.maximum(ts - t_to_s, 0.0)
+            dt_own = np.maximum(ts - toe_off, 0.0)
             with np.errstate(invalid="ignore"):
                 c_s = c_in + (c_in - c_end) / d * dt_own + CAP_GROWTH * dt_own * dt_own
             c_own[sel] = np.where(np.isnan(c_s), np.inf, c_s)

@@ -93,14 +93,14 @@ class Stance:
     def _push_off(self, k, t, T_flat):
         """Foot pitch (0 where the heel stays down), heel-up mask, yaw, footprint contact and heading of
         push-off samples k, t (n,) whose heel-down poses are T_flat (n, 4, 4)."""
-        _, t_to, t_ho, _ = self.footprints.timing(k)
+        _, t_toe_off, t_heel_off, _ = self.footprints.timing(k)
         contact, heading = self.footprints.at(k)
         T_B2W, q_body, psi_b = self.pelvis.body(k + PHASE_OFFSET[self.side] + t)
         hip = self.leg.hip(self.model, self.side, T_B2W, q_body)
         k_flat = self.leg.knee(np.linalg.norm(self.roll.ankle_of(T_flat) - hip, axis=-1))
-        knee = k_flat + smooth_max0(push_off_knee(t, t_ho, t_to) - k_flat, PUSH_OFF_SMOOTH_RAD)
+        knee = k_flat + smooth_max0(push_off_knee(t, t_heel_off, t_toe_off) - k_flat, PUSH_OFF_SMOOTH_RAD)
         d_goal = self.leg.distance(knee)
-        yaw = push_off_yaw(heading, psi_b, t, t_ho, t_to)
+        yaw = push_off_yaw(heading, psi_b, t, t_heel_off, t_toe_off)
         cb, sb = np.cos(psi_b), np.sin(psi_b)
 
         def enough(pitch):

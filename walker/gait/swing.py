@@ -64,11 +64,11 @@ class Swing:
         scale = np.linalg.norm(loc, axis=-1) / np.hypot(loc[..., 0], loc[..., 2])
         return loc, st.leg.planar(loc[..., 0] * scale, loc[..., 2] * scale)
 
-    def _ends(self, k, t_to, dur):
+    def _ends(self, k, t_toe_off, dur):
         """The stance poses at both ends and their rates: (end poses (..., 4, 4, 4), local ankles (..., 4, 3),
         planar angles (..., 4, 2), d/du); ends 0: toe off, 1: just before it, 2: heel strike, 3: just after."""
         eps = END_RATE_STEP
-        te = np.stack([t_to, t_to - eps, 1.0 + 0 * k, 1.0 + eps + 0 * k], -1)
+        te = np.stack([t_toe_off, t_toe_off - eps, 1.0 + 0 * k, 1.0 + eps + 0 * k], -1)
         ke = np.stack([k, k, k + 1, k + 1], -1)
         Te = self.stance.pose(ke, te - np.floor(te))
         loc, ang = self._local(k[..., None] + 0 * te, te, Te)
@@ -79,13 +79,13 @@ class Swing:
         k = np.asarray(k, dtype=np.float64)
         t = np.asarray(t, dtype=np.float64)
         k, t = np.broadcast_arrays(k, t)
-        rv, t_to, _, _ = self.stance.footprints.timing(k)
-        dur = 1.0 - t_to
-        u = np.clip((t - t_to) / dur, 0.0, 1.0)
-        Te, loc, ang, d_du = self._ends(k, t_to, dur)
-        fwd, lat, up, pitch = self._sagittal(u, rv, t_to, dur, loc, ang, self.stance.roll.pitch_of(Te), d_du)
+        rv, t_toe_off, _, _ = self.stance.footprints.timing(k)
+        dur = 1.0 - t_toe_off
+        u = np.clip((t - t_toe_off) / dur, 0.0, 1.0)
+        Te, loc, ang, d_du = self._ends(k, t_toe_off, dur)
+        fwd, lat, up, pitch = self._sagittal(u, rv, t_toe_off, dur, loc, ang, self.stance.roll.pitch_of(Te), d_du)
         st = self.stance
-        T_B2W, q_body, psi = st.pelvis.body(k + PHASE_OFFSET[st.side] + t_to + u * dur)
+        T_B2W, q_body, psi = st.pelvis.body(k + PHASE_OFFSET[st.side] + t_toe_off + u * dur)
         hip = st.leg.hip(st.model, st.side, T_B2W, q_body)
         c, s_ = np.cos(psi), np.sin(psi)
         ankle = hip + np.stack([c * fwd - s_ * lat, s_ * fwd + c * lat, up], -1)
@@ -95,7 +95,7 @@ class Swing:
         ankle = self._clear(ankle, R, u)
         return pose(R, ankle - np.einsum("...ij,...j->...i", R, st.roll.ankle_m))
 
-    def _sagittal(self, u, rv, t_to, dur, loc, ang, pitch_e, d_du):
+    def _sagittal(self, u, rv, t_toe_off, dur, loc, ang, pitch_e, d_du):
         """Ankle (forward, lateral, up) from the hip in the heading frame and the foot pitch along the swing:
         Boulic's curves with the end corrections."""
         eps = END_RATE_STEP
@@ -104,9 +104,9 @@ class Swing:
         g0, g1 = ang[..., 0, :], ang[..., 2, :]
         dg0, dg1 = (g0 - ang[..., 1, :]) * d_du, (ang[..., 3, :] - g1) * d_du
         # Boulic's angles along the swing (index 0) and at its ends (1: toe-off, 2: +eps, 3: 1 - eps, 4: 1)
-        one = 1.0 + 0 * t_to
-        tb = np.stack([t_to + u * dur, t_to, t_to + eps, 1.0 - eps + 0 * t_to, one], -1)
-        sag = sagittal_angles(tb, rv[..., None], t_to[..., None])  # (..., 5, 3) hip, knee, ankle
+        one = 1.0 + 0 * t_toe_off
+        tb = np.stack([t_toe_off + u * dur, t_toe_off, t_toe_off + eps, 1.0 - eps + 0 * t_toe_off, one], -1)
+        sag = sagittal_angles(tb, rv[..., None], t_toe_off[..., None])  # (..., 5, 3) hip, knee, ankle
         bo = sag[..., :2]
         db0 = (bo[..., 2, :] - bo[..., 1, :]) * d_du
         db1 = (bo[..., 4, :] - bo[..., 3, :]) * d_du

@@ -89,7 +89,8 @@ def _contiguous(arr, dtype, shape_tail: tuple[int, ...], name: str, hw: tuple[in
 
 def write_exr(path, rgb, *, depth=None, segment_id=None, attributes: Mapping[str, object] | None = None,
               overwrite: bool = False, compression: str = "zip") -> Path:
-    """Write one frame to an EXR file atomically (temporary file in the same folder, then ``os.replace``).
+    """Write one frame to an EXR file atomically (``walker.files.write_atomic``: a temporary file in the same
+    folder, moved into place).
 
     Parameters
     ----------

@@ -23,7 +23,8 @@ __all__ = ["VARIANT", "ensure_variant", "scene_dict_from", "figure_dict", "figur
            "render_with_segment_ids", "shape_ids", "DIRECT"]
 
 #: The default integrator: first-order rays plus one shadow ray to the point light (bsdf_samples 0 gives the
-#: same image with a point light, faster; emitter_samples N > 1 makes it N times too bright, mitsuba3#1861).
+#: same image with a point light, faster; emitter_samples N > 1 makes it N times too bright,
+#: https://github.com/mitsuba-renderer/mitsuba3/issues/1861).
 DIRECT = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
 
 #: The one Mitsuba variant this package uses.

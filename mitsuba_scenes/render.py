@@ -403,9 +403,6 @@ def _plan_outputs(out: Path, motion, idx, preview: bool, overwrite: bool):
         more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
         raise FileExistsError(f"{str(existing[0])!r}{more} already exist(s); pass overwrite=True "
                               "(CLI: --overwrite) to replace")
-    for p in existing:
-        if p.is_dir():
-            raise IsADirectoryError(f"{str(p)!r} is a folder; cannot write a file there")
     out.mkdir(parents=True, exist_ok=True)
     for p in [*paths, *previews.values()]:
         check_target(p, overwrite)

@@ -24,7 +24,8 @@ settings.load_profile("walker")
 def mitsuba_variant():
     """``mitsuba`` with the scalar_rgb variant selected (``mitsuba_scenes.mitsuba.ensure_variant``);
     collects garbage afterwards so old scenes do not linger between render tests (live scenes slow Mitsuba's
-    renders down and its reload grows memory, mitsuba3#1890)."""
+    renders down and its reload grows memory,
+    https://github.com/mitsuba-renderer/mitsuba3/issues/1890)."""
     from mitsuba_scenes.mitsuba import ensure_variant
 
     yield ensure_variant()

@@ -130,3 +130,15 @@ def test_no_reference_outside_the_repository(path):
     hits = [f"{k + 1}: {line.strip()}" for k, line in enumerate(lines)
             if _OUTSIDE.search(line) and path.name != "test_architecture.py"]
     assert not hits, "\n".join(hits)
+
+
+def test_gait_modules_import_only_those_listed_before_them():
+    """walker/gait/__init__.py lists the package's modules in import order; each imports only earlier ones."""
+    doc = ast.get_docstring(ast.parse(MODULES["walker.gait"].read_text(encoding="utf-8")))
+    order = re.findall(r"^- ``(\w+)`` --", doc, flags=re.MULTILINE)
+    gait = sorted(n.rpartition(".")[2] for n in MODULES if n.startswith("walker.gait."))
+    assert sorted(order) == gait
+    for k, name in enumerate(order):
+        deps = {d.rpartition(".")[2] for d in _imports(f"walker.gait.{name}", MODULES[f"walker.gait.{name}"])
+                if d.startswith("walker.gait.")}
+        assert deps <= set(order[:k]), (name, sorted(deps - set(order[:k])))

@@ -199,3 +199,22 @@ def test_segment_poses_validates_input(model):
         model.segment_poses({"body": np.zeros(3)}, np.eye(4))
     with pytest.raises(ValueError, match="side"):
         model.leg_base("middle", np.zeros(3))
+
+
+def test_base_frames_sit_where_the_segments_join(model):
+    """{A} at the shoulder joint centres (z0 forward, x0 up), the head's joint on top of the neck, in {B};
+    body joints move them with the back link (here a 20 deg back yaw turns the shoulders about Bz0)."""
+    q = np.zeros(3)
+    for side, sign in (("right", -1.0), ("left", 1.0)):
+        T = model.arm_base(side, q)
+        np.testing.assert_allclose(T[:3, 3], [0.0, sign * model.shoulder_width / 2,
+                                              model.shoulder_height - model.hip_height], atol=1e-15)
+        np.testing.assert_allclose(T[:3, 2], [1.0, 0.0, 0.0], atol=1e-15)  # z0 forward
+        np.testing.assert_allclose(T[:3, 0], [0.0, 0.0, 1.0], atol=1e-15)  # x0 up
+    np.testing.assert_allclose(model.head_frame(q, np.zeros(3)), model.head_base(q), atol=1e-15)
+    np.testing.assert_allclose(model.head_base(q)[:3, 3], [0.0, 0.0, model.neck_height - model.hip_height])
+    turned = model.arm_base("right", np.array([0.0, 0.0, np.deg2rad(20.0)]))[:3, 3]
+    assert np.arctan2(turned[1], turned[0]) == pytest.approx(np.deg2rad(-90.0 + 20.0))
+    H = model.head_frame(q, np.array([0.3, -0.2, 0.1]))[:3, :3]
+    c = lambda a: np.cos(a)  # noqa: E731
+    assert H[2, 2] == pytest.approx(c(-0.2) * c(0.1))  # Rz(yaw) Ry(pitch) Rx(roll)

@@ -145,7 +145,7 @@ def test_tiny_motion_text_line_by_line(tmp_path):
     assert path.read_text().splitlines() == expected
 
 
-def test_tiny_motion_z_up_centimetres(tmp_path):
+def test_tiny_motion_z_up_centimetres():
     """up="z" keeps {W} axes: thigh OFFSET (0, -10, -5) cm; thigh relative rotation Ry(90): ZXY (0, 0, 90)."""
     lines = bvh_text(tiny_motion(), parents=(-1, 0), up="z", unit="cm").splitlines()
     assert lines[7] == "    OFFSET 0.000000000 -10.000000000 -5.000000000"
@@ -297,7 +297,7 @@ def test_non_rigid_skeleton_is_refused(synthetic_motion):
     bvh_text(replace(m, centers=centers))
 
 
-def test_bad_input_raises_value_error(synthetic_motion, tmp_path):
+def test_bad_input_raises_value_error(synthetic_motion):
     m = synthetic_motion(n_frames=6)
     with pytest.raises(ValueError, match="motion.anchors must be given"):
         bvh_text(replace(m, anchors=None))

@@ -55,7 +55,7 @@ def test_existing_output_without_overwrite_is_refused(tmp_path, capsys):
 
 
 @pytest.mark.render
-def test_sweep_command_renders_the_shots(tmp_path, capsys):
+def test_sweep_command_renders_the_shots(tmp_path):
     toml = tmp_path / "shots.toml"
     toml.write_text('[[shots]]\nkind = "view"\nview = "front"\nframes = 2\n'
                     '[[shots]]\nkind = "orbit"\nazimuth_from_deg = 0\nazimuth_to_deg = 90\nframes = 3\n')

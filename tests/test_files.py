@@ -122,3 +122,10 @@ def test_only_regular_files_are_ever_replaced(tmp_path, make, error):
     assert not [n for n in _names(tmp_path) if n.endswith(".tmp")]
     if make is _symlink:
         assert (tmp_path / "target.bin").read_bytes() == b"linked"
+
+
+def test_long_names_leave_room_for_the_temporary_suffix(tmp_path):
+    """The temporary name adds 14 characters (as mkstemp's), so a 240-character name is written."""
+    name = "x" * 236 + ".bin"
+    assert write_atomic(tmp_path / name, lambda f: f.write(b"x")).read_bytes() == b"x"
+    assert _names(tmp_path) == [name]

@@ -2,7 +2,9 @@
 
 A guard for refactoring the gait without changing it: each walk (at ``SAMPLES_PER_STEP`` samples per step,
 with the symmetry shortcut on where it applies and off everywhere) is compared with ``np.array_equal``,
-array by array and meta value by meta value, against ``tests/data/gait_golden.npz``.
+array by array and meta value by meta value, against ``tests/data/gait_golden.npz``. ``DENSE_CASES`` add
+walks at 40 samples per step, where phases between the sparse samples (a push-off cap that binds briefly)
+show; they are stored as the SHA-256 of each array (dtype, shape and bytes) to keep the file small.
 
 Bit equality only holds where floating point rounds as it did when the file was written: NumPy's SIMD
 kernels (sin, cos, ...) and OpenBLAS's matrix-product kernels differ between CPU generations in the last
@@ -46,10 +48,19 @@ def _cases():
 
 CASES = _cases()
 
+#: (case id, walk, symmetric, samples per step) compared by digest.
+DENSE_CASES = [("straight_150_18/direct@40", "straight_150_18", False, 40),
+               ("right_turn_150_17/direct@40", "right_turn_150_17", False, 40)]
 
-def _walk(name: str, symmetric: bool) -> walker.Motion:
+
+def _walk(name: str, symmetric: bool, samples_per_step: int = SAMPLES_PER_STEP) -> walker.Motion:
     height, speed, steps, path = CONSTRAINT_WALKS[name]
-    return walker.walk(walker.HumanModel(height), speed, steps, SAMPLES_PER_STEP, path=path, symmetric=symmetric)
+    return walker.walk(walker.HumanModel(height), speed, steps, samples_per_step, path=path, symmetric=symmetric)
+
+
+def _digest(a: np.ndarray) -> str:
+    a = np.ascontiguousarray(a)
+    return hashlib.sha256(f"{a.dtype.str}{a.shape}".encode() + a.tobytes()).hexdigest()
 
 
 def _arrays(motion: walker.Motion) -> dict[str, np.ndarray]:
@@ -88,6 +99,9 @@ def write_golden(overwrite: bool = False) -> Path:
         for key, value in _arrays(m).items():
             data[f"{case}/{key}"] = value
         data[f"{case}/meta_json"] = np.array(json.dumps(dict(m.meta), sort_keys=True))
+    for case, name, symmetric, sps in DENSE_CASES:
+        for key, value in _arrays(_walk(name, symmetric, sps)).items():
+            data[f"{case}/{key}.sha256"] = np.array(_digest(value))
     GOLDEN.parent.mkdir(exist_ok=True)
     np.savez_compressed(GOLDEN, **data)
     return GOLDEN
@@ -120,6 +134,15 @@ def test_walk_is_bit_identical_to_the_golden_arrays(golden, case, name, symmetri
             pytest.fail(f"{case}: {key} differs from the golden arrays at {int(np.count_nonzero(diff))} of "
                         f"{diff.size} entries (largest difference {diff.max():.3g})")
     assert json.loads(str(stored["meta_json"])) == json.loads(json.dumps(dict(m.meta), sort_keys=True))
+
+
+@pytest.mark.parametrize("case, name, symmetric, sps", DENSE_CASES, ids=[c[0] for c in DENSE_CASES])
+def test_densely_sampled_walk_is_bit_identical(golden, case, name, symmetric, sps):
+    arrays = _arrays(_walk(name, symmetric, sps))
+    stored = {k[len(case) + 1:-len(".sha256")]: str(v) for k, v in golden.items() if k.startswith(case + "/")}
+    assert sorted(arrays) == sorted(stored)
+    changed = [key for key, value in arrays.items() if _digest(value) != stored[key]]
+    assert not changed, f"{case}: {changed} differ from the golden gait"
 
 
 if __name__ == "__main__":

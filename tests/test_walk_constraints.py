@@ -147,11 +147,10 @@ def _push_off_hump_deg(m):
 
 @pytest.mark.parametrize("name", ["straight_175_13", "straight_195_08", "straight_150_18"])
 def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name):
-    """Norm (Perry & Burnfield): ~5 deg in terminal stance, ~40 at toe off, 60-70 peak in early swing, one rise):
-    in straight walking, from heel off (phase 2) to the swing's knee peak the knee never falls more than
-    1.5 deg below its running maximum (the old planner bent it to ~60 deg at the other heel strike,
-    straightened it to ~44 at toe off and flexed it again: a double hump of 2-19 deg). Measured: 0.0, 0.0,
-    1.4 deg."""
+    """Norm (Perry & Burnfield): ~5 deg in terminal stance, ~40 at toe off, 60-70 peak in early swing, one
+    rise. In straight walking, from heel off (phase 2) to the swing's knee peak the knee never falls more than
+    1.5 deg below its running maximum (a knee that bends at the other heel strike, straightens towards toe off
+    and flexes again shows a double hump of several degrees). Measured: 0.0, 0.0, 1.4 deg."""
     worst, n = _push_off_hump_deg(get(name)[1])
     assert n >= 3
     assert worst <= 1.5
@@ -160,7 +159,7 @@ def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name)
 @pytest.mark.parametrize("name", WALKS)
 def test_no_double_hump_in_push_off_on_any_walk(name):
     """As above on turns and speed changes, where the trailing foot pivots and the stride varies: at most
-    5 deg of fall (measured <= 4.2 deg, curve_160_11; the old planner: up to 19 deg)."""
+    5 deg of fall (measured <= 4.2 deg, curve_160_11)."""
     worst, n = _push_off_hump_deg(get(name)[1])
     assert n >= 3
     assert worst <= 5.0
@@ -168,7 +167,7 @@ def test_no_double_hump_in_push_off_on_any_walk(name):
 
 def test_knee_rate_within_human_range_at_usual_speed():
     """Human knees peak at ~6-8 rad/s in walking; the planner's straight walk at 1.3 m/s, 1.75 m stays within
-    9 rad/s in both knees (measured 8.6; the old planner: 14.2 around heel strike)."""
+    9 rad/s in both knees (measured 8.6)."""
     _, m = get("straight_175_13")
     dt = np.diff(m.times)
     for side in ("right", "left"):
@@ -329,7 +328,7 @@ def test_any_speed_in_range_is_feasible_and_keeps_the_constraints(height, rv, tu
 
 def test_the_swing_foot_lands_without_vertical_speed():
     """At heel strike the ankle's vertical speed is continuous: the swing's clearance lift fades with zero
-    slope (it used to leave the foot landing at -0.15 m/s and stopping dead, a jump in every leg joint rate).
+    slope (a fade with a slope there lands the foot at about -0.15 m/s, a jump in every leg joint rate).
     Fine sampling (200 per step) so the one-frame difference resolves the jump."""
     model = walker.HumanModel(1.75)
     m = walker.walk(model, 1.3, 4, 200)

@@ -1,5 +1,6 @@
 """Curve helpers of the gait planner, one definition each: periodic PCHIP, cubic Hermite pieces, end blends,
-smooth steps and smooth maxima. Batched NumPy; every function is elementwise over its leading dimensions.
+smooth steps and smooth maxima. Batched NumPy: the steps, maxima, blends and Hermite pieces are elementwise
+(arguments broadcast); the PCHIP evaluators and the grid interpolant take their control points as arrays.
 """
 
 from __future__ import annotations

@@ -346,7 +346,9 @@ def write_bvh(motion, path, *, overwrite: bool = False, unit: str = "m", up: str
     FileExistsError
         ``path`` exists and ``overwrite`` is False.
     ValueError
-        As :func:`bvh_text`.
+        As :func:`bvh_text`, or ``path`` is not a regular file (a device, FIFO or link is never replaced).
+    FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError
+        As ``walker.files.check_target``.
     """
     text = bvh_text(motion, unit=unit, up=up, euler_order=euler_order, parents=parents,
                     frame_time_s=frame_time_s)

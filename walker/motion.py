@@ -102,7 +102,10 @@ class Motion:
         FileExistsError
             ``path`` exists and ``overwrite`` is False.
         ValueError
-            A ``meta`` value cannot be stored as JSON.
+            A ``meta`` value cannot be stored as JSON, or ``path`` is not a regular file (a device, FIFO or
+            link is never replaced).
+        FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError
+            As ``walker.files.check_target``: no folder, not a folder, a folder at ``path``, not writable.
         """
         arrays: dict[str, np.ndarray] = {
             "format": np.array(_FORMAT),

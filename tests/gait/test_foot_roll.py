@@ -49,7 +49,7 @@ def test_ankle_is_the_poses_ankle(roll):
     rng = np.random.default_rng(3)
     contact = np.c_[rng.normal(size=(20, 2)), np.zeros(20)]
     heading, yaw, pitch = rng.uniform(-3, 3, 20), rng.uniform(-3, 3, 20), rng.uniform(-0.3, 1.4, 20)
-    np.testing.assert_allclose(roll.ankle(contact, heading, yaw, pitch),
+    np.testing.assert_allclose(roll.ankle(contact, heading, pitch, yaw),
                                roll.ankle_of(roll.pose(contact, heading, pitch, yaw)), atol=1e-14)
 
 

@@ -37,8 +37,8 @@ def test_the_landing_knee_starts_at_its_minimum(plan):
         k = np.floor(phi - (0.5 if side == "left" else 0.0))
         T_F = st.pose(k, 0.0)
         T_B, q_b, _ = plan.pelvis.body(phi)
-        d = np.linalg.norm(st.roll.ankle_of(T_F) - st.leg.hip(model, side, T_B, q_b))
-        assert st.leg.knee(d) == pytest.approx(KNEE_MIN_FLEXION_RAD, abs=np.deg2rad(0.05))
+        d = np.linalg.norm(st.foot_roll.ankle_of(T_F) - st.reach.hip(model, side, T_B, q_b))
+        assert st.reach.knee(d) == pytest.approx(KNEE_MIN_FLEXION_RAD, abs=np.deg2rad(0.05))
 
 
 def _planner(height, speed):
@@ -46,7 +46,7 @@ def _planner(height, speed):
     plan = GaitPlan.build(model, walker.Path.straight(), speed, 4, periodic=True)
     st = plan.feet["right"].stance
     footprints = {side: plan.feet[side].stance.footprints for side in plan.feet}
-    return HeightPlanner(model, PelvisPlan(plan.progression), footprints, st.roll, st.leg)
+    return HeightPlanner(model, PelvisPlan(plan.progression), footprints, st.foot_roll, st.reach)
 
 
 def test_the_trailing_cap_only_acts_on_long_strides():

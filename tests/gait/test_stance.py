@@ -22,7 +22,7 @@ def plan():
 
 
 def _foot_lowest_z(plan, T_F2W):
-    roll = plan.feet["right"].stance.roll
+    roll = plan.feet["right"].stance.foot_roll
     R = T_F2W[..., :3, :3]
     centre = T_F2W[..., :3, 3] + np.einsum("...ij,j->...i", R, roll.centre_m)
     return lowest_point_z(centre, R, roll.semi_axes_m)
@@ -31,8 +31,8 @@ def _foot_lowest_z(plan, T_F2W):
 def test_heel_down_pose_rolls_from_toe_up_to_flat(plan):
     st = plan.feet["right"].stance
     t = np.linspace(0.0, 0.3, 61)
-    T = heel_down_pose(st.footprints, st.roll, np.ones_like(t), t)
-    pitch = st.roll.pitch_of(T)
+    T = heel_down_pose(st.footprints, st.foot_roll, np.ones_like(t), t)
+    pitch = st.foot_roll.pitch_of(T)
     p_hs = st.footprints.timing(1.0)[3]
     assert pitch[0] == pytest.approx(-p_hs, abs=1e-12) and np.rad2deg(p_hs) > 5.0  # toe up at heel strike
     np.testing.assert_allclose(pitch[t >= T_FOOT_FLAT], 0.0, atol=1e-15)            # flat from foot flat on
@@ -49,8 +49,8 @@ def test_push_off_knee_reaches_its_target(plan):
     T, up = st.solve(np.ones_like(t), t)
     assert up[-1] and up.sum() > 40
     T_B, q_b, _ = st.pelvis.body(1.0 + t)
-    d = np.linalg.norm(st.roll.ankle_of(T) - st.leg.hip(st.model, "right", T_B, q_b), axis=-1)
-    knee = st.leg.knee(d)
+    d = np.linalg.norm(st.foot_roll.ankle_of(T) - st.reach.hip(st.model, "right", T_B, q_b), axis=-1)
+    knee = st.reach.knee(d)
     assert np.all(knee[up] >= push_off_knee(t[up], t_ho, t_to) - 1e-3)
     np.testing.assert_allclose(_foot_lowest_z(plan, T), 0.0, atol=1e-6)             # on the toe, on the floor
 

@@ -51,7 +51,7 @@ def test_swing_foot_clears_the_floor(foot):
     u = np.linspace(0.25, 0.75, 51)
     T = sw.pose(np.full_like(u, k), t_to + u * (1 - t_to))
     R = T[..., :3, :3]
-    low = lowest_point_z(T[..., :3, 3] + np.einsum("...ij,j->...i", R, st.roll.centre_m), R, st.roll.semi_axes_m)
+    low = lowest_point_z(T[..., :3, 3] + np.einsum("...ij,j->...i", R, st.foot_roll.centre_m), R, st.foot_roll.semi_axes_m)
     need = SWING_CLEARANCE_PER_M * st.model.height * np.sin(np.pi * u)
     assert np.all(low >= need - 2e-3)
     assert low.min() > 0.005

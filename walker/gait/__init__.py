@@ -23,15 +23,21 @@ concept per module, imports in this order only:
 
 Glossary (the symbols of Boulic's paper, and the planner's own):
 
-- rv: Boulic's normalised speed RV = v / Ht, in 1/s (leg heights per second).
+- rv: Boulic's normalised speed RV = v / Ht, in 1/s (leg heights per second); u_c = (rv - 1.3) / 1.7 (at
+  least 0), the progress into his regime c.
 - Ht: Boulic's leg height, here ``HumanModel.hip_height`` (floor to hip joint centre).
+- RLc = 1.346 sqrt(rv): the stride in units of Ht; Dc, Ds, Db: cycle, stance (support) and swing (balance)
+  durations, seconds; A1, A2: the amplitudes of the pelvic tilt and list (degrees).
 - phi: the global gait phase in right-leg cycles: phi = k at the right foot's k-th heel strike, k + 1/2 at
-  the left foot's (``footprints.PHASE_OFFSET``).
+  the left foot's (``footprints.PHASE_OFFSET``); j: the step index, step j spanning phi in [j/2, (j+1)/2).
 - t: a foot's normalised cycle time, 0 at its heel strike, 1 at the next; u: progress through a phase.
-- t_toe_off (Boulic's Ds / Dc), t_heel_off: when a stance ends and when its push-off knee starts to rise.
-- heel_strike_pitch: the foot's toe-up pitch at heel strike. Pitches are toe down positive.
+- t_toe_off (Boulic's Ds / Dc): when a stance ends; t_heel_off: when its push-off knee target starts to
+  rise (the heel then lifts where that target exceeds the flat foot's knee, shortly after).
+- heel_strike_toe_up_rad: the foot's toe-up angle at heel strike. Pitches are toe down positive.
 - stance k: a foot's k-th stance; "own" stance: the one a foot is in at phi (used for its push-off cap).
-- {W} world (z up, floor z = 0), {B} body, {L} leg base, {A} arm base, {F} foot (origin at the toe tip).
+- psi, heading: the walking direction, radians from Wx; list: the pelvis' roll about the walking direction.
+- {W} world (z up, floor z = 0), {B} body, {L} leg base, {A} arm base, {F} foot (origin at the toe tip);
+  T_B2W is the pose of {B} in {W}; q_body = (waist yaw, waist pitch, back yaw).
 
 Sign conventions chosen here (the transcriptions' axes are not documented): the pelvis shifts over the
 stance leg, its forward speed is lowest at mid-stance (inverted pendulum), the hip of the swing leg turns
@@ -41,7 +47,7 @@ the trunk leans forward by 0-2 A1, and the pelvis drops on the swing side.
 Units: metres, seconds, radians (degrees only inside the tabulated laws).
 """
 
-from .._curves import pchip_periodic
+from .._curves import pchip_periodic  # public here since the gait was one module
 from .boulic import (RV_RANGE, CycleLaws, cycle_laws, pelvis_rotation, pelvis_translation, sagittal_angles,
                      speed_range, thorax_torsion)
 from .feet import PHASES

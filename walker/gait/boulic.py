@@ -9,7 +9,7 @@ Dc = RLc / rv seconds.
 
 rv = v / Ht is the normalised speed (1/s, leg heights per second), Ht = ``model.hip_height`` (floor to hip
 joint centre). t in [0, 1) is the normalised cycle time, t = 0 at the right heel strike; the left leg is the
-same curve half a cycle later. Regimes: b for 0.5 <= rv < 1.3, c for rv >= 1.3 (u = (rv - 1.3) / 1.7); the
+same curve half a cycle later. Regimes: b for 0.5 <= rv < 1.3, c for rv >= 1.3 (u_c = (rv - 1.3) / 1.7); the
 low-speed regime a (rv < 0.5) only enters as the continuous ramp of the amplitudes. Angles in degrees
 inside the tables, radians out; lengths in metres.
 """
@@ -30,11 +30,11 @@ __all__ = ["RV_RANGE", "CycleLaws", "speed_range", "cycle_laws", "pelvis_transla
 #: no longer span a step with a bent knee (and the arm arc would exceed the paper's 30 deg).
 RV_RANGE = (0.5, 2.3)
 
-#: Start of Boulic's regime c and its width: u = (rv - 1.3) / 1.7 grows from 0 to 1 over rv in [1.3, 3].
+#: Start of Boulic's regime c and its width (1/s): u_c = (rv - 1.3) / 1.7 grows from 0 to 1 over rv in [1.3, 3].
 REGIME_C_RV = (1.3, 1.7)
 
-#: Sagittal control points (Boulic's flexion curves), one row per point: (t, dt/du, degrees, d degrees/du),
-#: u = (rv - 1.3) / 1.7 clipped at 0, so the rows give regime b at u = 0 and regime c above. Flexion and
+#: Sagittal control points (Boulic's flexion curves), one row per point: (t, dt/du_c, degrees, d degrees/du_c),
+#: u_c = (rv - 1.3) / 1.7 clipped at 0, so the rows give regime b at u_c = 0 and regime c above. Flexion and
 #: dorsiflexion positive. The ankle's fourth abscissa is the toe-off time Ds / Dc (marked None).
 HIP_POINTS = ((-0.1, 0.2, 25.0, 5.0), (0.5, 0.0, -15.0, 0.0), (0.9, 0.0, 25.0, 6.0))
 KNEE_POINTS = ((0.17, -0.05, 3.0, 22.0), (0.4, 0.0, 3.0, 0.0), (0.75, -0.05, 70.0, -5.0),
@@ -45,7 +45,7 @@ ANKLE_POINTS = ((0.0, 0.0, -3.0, 5.0), (0.08, 0.0, -18.0, 4.0), (0.5, -0.1, 8.0,
 #: Thorax torsion control points: (t, degrees per unit rv), counter to the pelvic torsion.
 THORAX_TORSION_POINTS = ((0.1, -4 / 3), (0.4, 1.5), (0.6, 4 / 3), (0.9, -1.5))
 
-#: Regime b has the hip's first and last points at the same phase (x = -0.1 = 0.9 - 1); this smallest u
+#: Regime b has the hip's first and last points at the same phase (x = -0.1 = 0.9 - 1); this smallest u_c
 #: separates them by 2e-8, the limit of regime c, so the hip curve is continuous at rv = 1.3.
 _HIP_MIN_U = 1e-7
 
@@ -91,9 +91,10 @@ def pelvis_translation(t, rv) -> np.ndarray:
     """Oscillations of the spine origin about uniform progression, (..., 3) = (forward, left, up), metres.
 
     up = -Av + Av sin 2pi(2t - 0.35), Av = 0.015 rv (never above the mean height); left = Al sin 2pi(t - 0.1),
-    Al = -0.032 (over the right leg at t = 0.35); forward = Afb sin 2pi(2t + 2phi), phi = 0.625 - Ds/Dc,
+    Al = -0.032 (over the right leg at t = 0.35); forward = Afb sin 2pi(2t + 2s), s = 0.625 - Ds/Dc,
     Afb = 0.021 (slowest at mid-stance). Below rv = 0.5 the amplitudes follow the quadratic laws scaled to
-    join continuously.
+    join continuously. The walk uses the forward and left components; its height comes from the stance legs
+    (``pelvis_height``), not from the vertical law.
     """
     t = np.asarray(t, dtype=np.float64)
     rv = np.asarray(rv, dtype=np.float64)
@@ -102,10 +103,10 @@ def pelvis_translation(t, rv) -> np.ndarray:
     av = 0.015 * rv
     al = -0.032 * ramp
     afb = 0.021 * ramp
-    phi = 0.625 - cycle_laws(rv).stance_fraction
+    shift = 0.625 - cycle_laws(rv).stance_fraction
     up = -av + av * np.sin(2 * np.pi * (2 * t - 0.35))
     left = al * np.sin(2 * np.pi * (t - 0.1))
-    fwd = afb * np.sin(2 * np.pi * (2 * t + 2 * phi))
+    fwd = afb * np.sin(2 * np.pi * (2 * t + 2 * shift))
     return np.stack(np.broadcast_arrays(fwd, left, up), axis=-1)
 
 
@@ -143,8 +144,8 @@ def _by_rv(t, rv, *extra):
 
 
 def thorax_torsion(t, rv) -> np.ndarray:
-    """Thorax torsion about the vertical (radians), counter to the pelvis: periodic PCHIP through
-    ``THORAX_TORSION_POINTS`` (degrees per unit rv), signed as the pelvic torsion."""
+    """Thorax torsion about the vertical (radians), in the pelvic torsion's sign convention and in opposite
+    phase to it: periodic PCHIP through ``THORAX_TORSION_POINTS`` (degrees per unit rv)."""
     shape, tt, par, rows = _by_rv(t, rv)
     r = par[:, 0]
     x = np.broadcast_to([p[0] for p in THORAX_TORSION_POINTS], (len(r), len(THORAX_TORSION_POINTS)))
@@ -152,10 +153,11 @@ def thorax_torsion(t, rv) -> np.ndarray:
     return np.deg2rad(pchip_rows(x, y, tt, rows)).reshape(shape)
 
 
-def _points(table, u, stance_fraction=None):
-    """Control abscissae and values (U, K) of a table of (t, dt/du, deg, d deg/du) rows at u (U,)."""
-    x = np.stack([(stance_fraction if x0 is None else x0 + dx * u) for x0, dx, _, _ in table], -1)
-    y = np.stack([y0 + dy * u for _, _, y0, dy in table], -1)
+def _points(table, u_c, stance_fraction=None):
+    """Control abscissae and values (U, K) of a table of (t, dt/du_c, deg, d deg/du_c) rows at regime-c progress
+    u_c (U,)."""
+    x = np.stack([(stance_fraction if x0 is None else x0 + dx * u_c) for x0, dx, _, _ in table], -1)
+    y = np.stack([y0 + dy * u_c for _, _, y0, dy in table], -1)
     return x, y
 
 
@@ -163,12 +165,12 @@ def sagittal_angles(t, rv, stance_fraction) -> np.ndarray:
     """Boulic's hip, knee and ankle flexion (..., 3), radians (+ flexion / dorsiflexion), regimes b and c.
 
     Periodic PCHIP through ``HIP_POINTS``, ``KNEE_POINTS`` and ``ANKLE_POINTS``; ``stance_fraction`` is the
-    ankle's toe-off abscissa. Used as the source of the swing foot's path (their planar forward kinematics);
-    the legs' joints themselves come from the IK.
+    ankle's toe-off abscissa. Used for the swing foot's path (their planar forward kinematics) and the foot's
+    toe-up pitch at heel strike; the legs' joints themselves come from the IK.
     """
     shape, tt, par, rows = _by_rv(t, rv, stance_fraction)
-    u = np.clip((par[:, 0] - REGIME_C_RV[0]) / REGIME_C_RV[1], 0.0, None)
-    hip = pchip_rows(*_points(HIP_POINTS, np.maximum(u, _HIP_MIN_U)), tt, rows)
-    knee = pchip_rows(*_points(KNEE_POINTS, u), tt, rows)
-    ankle = pchip_rows(*_points(ANKLE_POINTS, u, par[:, 1]), tt, rows)
+    u_c = np.clip((par[:, 0] - REGIME_C_RV[0]) / REGIME_C_RV[1], 0.0, None)
+    hip = pchip_rows(*_points(HIP_POINTS, np.maximum(u_c, _HIP_MIN_U)), tt, rows)
+    knee = pchip_rows(*_points(KNEE_POINTS, u_c), tt, rows)
+    ankle = pchip_rows(*_points(ANKLE_POINTS, u_c, par[:, 1]), tt, rows)
     return np.deg2rad(np.stack([hip, knee, ankle], axis=-1)).reshape(shape + (3,))

@@ -31,7 +31,8 @@ PIVOT_END = 1.0
 
 def pivot_share(u) -> np.ndarray:
     """Share (0 .. PIVOT_GAIN) of the push-off turn made at push-off progress u in [0, 1]: C1, complete by
-    u = PIVOT_END, while the heel is still low, so the turn does not become an ankle roll on the toe."""
+    u = PIVOT_END and three quarters of it by half that, while the heel is still low (so the turn does not
+    become an ankle roll on the toe)."""
     v = np.clip(u / PIVOT_END, 0.0, 1.0)
     return PIVOT_GAIN * v * (2.0 - v)
 
@@ -66,8 +67,10 @@ class FootRoll:
         # radius of curvature of the sagittal ellipse at the contact whose normal is pitched by p
         rho = (a * c) ** 2 / (a * a * np.sin(p) ** 2 + c * c * np.cos(p) ** 2) ** 1.5
         arc = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(p))])
-        return cls(semi_axes_m=axes, centre_m=centre, ankle_m=ankle, table_pitch_rad=p,
-                   table_arc_m=arc - np.interp(0.0, p, arc))
+        arc = arc - np.interp(0.0, p, arc)
+        for a_ in (axes, centre, ankle, p, arc):
+            a_.setflags(write=False)
+        return cls(semi_axes_m=axes, centre_m=centre, ankle_m=ankle, table_pitch_rad=p, table_arc_m=arc)
 
     def _advance(self, pitch, heading):
         """Contact-point advance (..., 3) in {W} of a foot rolled by ``pitch`` along ``heading``."""
@@ -90,7 +93,7 @@ class FootRoll:
         origin = contact - np.einsum("...ij,...j->...i", R, self.centre_m + e)
         return pose(R, origin)
 
-    def ankle(self, contact_flat, heading, yaw, pitch) -> np.ndarray:
+    def ankle(self, contact_flat, heading, pitch, yaw=None) -> np.ndarray:
         """Ankle (..., 3) in {W} of the foot of :meth:`pose` (same arguments), without building the pose."""
         a = self.semi_axes_m
         sp, cp = np.sin(pitch), np.cos(pitch)
@@ -99,6 +102,7 @@ class FootRoll:
         ex, ez = r[0] - a[0] ** 2 * sp / h, r[2] + a[2] ** 2 * cp / h  # ankle - lowest point, in {F}
         vx, vz = cp * ex + sp * ez, -sp * ex + cp * ez  # rotated by the pitch (about y)
         out = contact_flat + self._advance(pitch, heading)
+        yaw = heading if yaw is None else yaw
         return out + np.stack([np.cos(yaw) * vx, np.sin(yaw) * vx, vz], -1)
 
     def ankle_of(self, T_F2W: np.ndarray) -> np.ndarray:

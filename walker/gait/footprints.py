@@ -5,7 +5,7 @@ For every stance the plan fixes, once: Boulic's speed of that cycle, its toe-off
 the time the push-off knee starts to rise (heel off), the toe-up pitch of the foot at heel strike, and the
 footprint: the floor point under the flat foot ellipsoid and its heading. Footprints lie half the hip width
 to the side of the path's centre line (the feet under the hip joint centres), where the flat foot's ankle
-is under the hip's mean track at t = ``T_OVER_ANKLE`` of the stance.
+is under the hip's mean track at t = ``t_over_ankle(rv)`` of the stance.
 
 Times are normalised cycle times of the foot (t = 0 at its heel strike); metres, radians.
 """
@@ -13,6 +13,8 @@ Times are normalised cycle times of the foot (t = 0 at its heel strike); metres,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Mapping
 
 import numpy as np
 
@@ -23,7 +25,7 @@ from .progression import Progression
 __all__ = ["Footprints", "t_over_ankle", "PHASE_OFFSET", "T_FOOT_FLAT", "HEEL_STRIKE_PITCH_MAX_RAD"]
 
 #: Global phase of each foot's heel strike within a cycle: the left foot half a cycle after the right.
-PHASE_OFFSET = {"right": 0.0, "left": 0.5}
+PHASE_OFFSET: Mapping[str, float] = MappingProxyType({"right": 0.0, "left": 0.5})
 
 #: End of the heel-strike phase (foot flat): Boulic's ankle control point at 8 % (norm 8-12 %).
 T_FOOT_FLAT = 0.08
@@ -34,7 +36,7 @@ T_FOOT_FLAT = 0.08
 #: its reach at toe off.
 T_OVER_ANKLE = 0.2
 T_OVER_ANKLE_SLOPE = 0.025
-T_OVER_ANKLE_RV = 1.5
+T_OVER_ANKLE_RV = 1.5  # 1/s
 
 #: Horizontal lead of the hip over the flat foot's ankle at which the push-off knee target starts to rise,
 #: in units of Ht (~12 deg of shank lean).
@@ -45,6 +47,13 @@ MIN_FLAT_FOOT_T = 0.1
 
 #: Largest toe-up foot pitch at heel strike (clinical foot-floor angles at initial contact are 15-25 deg).
 HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only float64 copy of ``a``."""
+    a = np.array(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a
 
 
 def t_over_ankle(rv) -> np.ndarray:
@@ -65,8 +74,9 @@ class Footprints:
     rv : (K,) Boulic's normalised speed of each cycle (at its middle), 1/s.
     t_toe_off : (K,) toe-off time, Boulic's Ds / Dc at that speed.
     t_heel_off : (K,) time at which the push-off knee target starts to rise: the hip ``HEEL_OFF_LEAD`` Ht
-        ahead of the flat foot's ankle, at least ``MIN_FLAT_FOOT_T`` after foot flat, at most 1 - toe off.
-    heel_strike_pitch_rad : (K,) toe-up pitch of the foot at heel strike: Boulic's hip - knee + ankle angle at
+        ahead of the flat foot's ankle, at least ``MIN_FLAT_FOOT_T`` after foot flat, at most 1 - toe off (so
+        the knee's rise to toe off lasts at least the cycle's double support, 2 t_toe_off - 1).
+    heel_strike_toe_up_rad : (K,) toe-up pitch of the foot at heel strike: Boulic's hip - knee + ankle angle at
         t = 0, at most ``HEEL_STRIKE_PITCH_MAX_RAD``.
     contact_m : (K, 3) floor point under the flat foot ellipsoid, {W} metres.
     heading : (K,) the footprint's heading, radians from Wx.
@@ -77,12 +87,12 @@ class Footprints:
     rv: np.ndarray
     t_toe_off: np.ndarray
     t_heel_off: np.ndarray
-    heel_strike_pitch_rad: np.ndarray
+    heel_strike_toe_up_rad: np.ndarray
     contact_m: np.ndarray
     heading: np.ndarray
 
     @classmethod
-    def plan(cls, side: str, progression: Progression, step_width_m: float, roll: FootRoll,
+    def plan(cls, side: str, progression: Progression, step_width_m: float, foot_roll: FootRoll,
              cycles: range) -> "Footprints":
         """The stances ``cycles`` of foot ``side``, ``step_width_m`` apart from the other foot's."""
         off = PHASE_OFFSET[side]
@@ -98,11 +108,12 @@ class Footprints:
         left = np.stack([-np.sin(psi), np.cos(psi)], -1)
         sgn = -1.0 if side == "right" else 1.0
         ankle = xy + sgn * step_width_m / 2 * left
-        back = roll.ankle_m[0] - roll.centre_m[0]  # ellipsoid centre relative to the ankle, along the foot
+        back = foot_roll.ankle_m[0] - foot_roll.centre_m[0]  # the ankle relative to the ellipsoid centre
         contact = np.zeros(np.shape(psi) + (3,))
         contact[..., :2] = ankle - back * np.stack([np.cos(psi), np.sin(psi)], -1)
-        return cls(side=side, first_cycle=int(cycles[0]), rv=rv, t_toe_off=t_toe_off, t_heel_off=t_heel_off,
-                   heel_strike_pitch_rad=pitch, contact_m=contact, heading=psi)
+        return cls(side=side, first_cycle=int(cycles[0]), rv=_frozen(rv), t_toe_off=_frozen(t_toe_off),
+                   t_heel_off=_frozen(t_heel_off), heel_strike_toe_up_rad=_frozen(pitch), contact_m=_frozen(contact),
+                   heading=_frozen(psi))
 
     def _index(self, k) -> np.ndarray:
         i = np.asarray(k, dtype=np.float64).astype(np.int64) - self.first_cycle
@@ -114,7 +125,7 @@ class Footprints:
     def timing(self, k) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(rv, toe-off time, heel-off time, heel-strike pitch) of stances k (..., whole numbers)."""
         i = self._index(k)
-        return self.rv[i], self.t_toe_off[i], self.t_heel_off[i], self.heel_strike_pitch_rad[i]
+        return self.rv[i], self.t_toe_off[i], self.t_heel_off[i], self.heel_strike_toe_up_rad[i]
 
     def at(self, k) -> tuple[np.ndarray, np.ndarray]:
         """Flat-foot floor contact point (..., 3) and heading (...) of stances k (..., whole numbers)."""

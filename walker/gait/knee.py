@@ -26,8 +26,8 @@ KNEE_MIN_FLEXION_RAD = np.deg2rad(5.0)
 LOADING_KNEE_RAD = np.deg2rad(12.0)
 LOADING_END = 0.3
 
-#: Growth of the loading bump per unit u = (rv - 1.3) / 1.7 of Boulic's regime c. His knee grows by 22 u deg;
-#: the pelvis height is planned from this knee, and with 22 u the body stays so high in loading response
+#: Growth of the loading bump per unit u_c = (rv - 1.3) / 1.7 of Boulic's regime c. His knee grows by 22 u_c
+#: deg; the pelvis height is planned from this knee, and with 22 u_c the body stays so high in loading response
 #: that the trailing knee dips during push-off and peaks at 15.7 rad/s (1.5 m walker, 1.7 m/s turn).
 LOADING_KNEE_GROWTH_RAD = np.deg2rad(40.0)
 
@@ -45,15 +45,15 @@ PUSH_OFF_SMOOTH_RAD = np.deg2rad(2.0)
 def stance_knee(t, rv=1.3) -> np.ndarray:
     """Knee flexion (radians) of the leading stance leg, from which the height of {B} is planned.
 
-    KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump (LOADING_KNEE_RAD + u
-    LOADING_KNEE_GROWTH_RAD) sin^2(pi t / LOADING_END), u = (rv - 1.3) / 1.7 clipped at 0 (40 u deg: see
+    KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump (LOADING_KNEE_RAD + u_c
+    LOADING_KNEE_GROWTH_RAD) sin^2(pi t / LOADING_END), u_c = (rv - 1.3) / 1.7 clipped at 0 (40 u_c deg: see
     LOADING_KNEE_GROWTH_RAD), then the minimum again. C1 in t; t normalised cycle time, rv normalised speed
     (1/s).
     """
     t = np.asarray(t, dtype=np.float64)
-    u = np.clip((np.asarray(rv, dtype=np.float64) - REGIME_C_RV[0]) / REGIME_C_RV[1], 0.0, None)
+    u_c = np.clip((np.asarray(rv, dtype=np.float64) - REGIME_C_RV[0]) / REGIME_C_RV[1], 0.0, None)
     load = np.where((t > 0.0) & (t < LOADING_END), np.sin(np.pi * t / LOADING_END) ** 2, 0.0)
-    return KNEE_MIN_FLEXION_RAD + (LOADING_KNEE_RAD + LOADING_KNEE_GROWTH_RAD * u) * load
+    return KNEE_MIN_FLEXION_RAD + (LOADING_KNEE_RAD + LOADING_KNEE_GROWTH_RAD * u_c) * load
 
 
 def push_off_knee(t, t_heel_off, t_toe_off) -> np.ndarray:

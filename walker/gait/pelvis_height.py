@@ -6,14 +6,14 @@ model's stance knees bent 30-40 deg, so the height is planned from what the legs
 
 1. until ``LOADING_END`` the leading leg reaches its foot with the knee of ``knee.stance_knee`` (5 deg at
    heel strike, then the loading-response bump): ``land``;
-2. it then blends (smootherstep, by ``TRAIL_START``) into that leg's heel rise with the knee of
-   ``knee.push_off_knee`` and the ankle dorsiflexed by ``PUSH_OFF_DORSIFLEXION_RAD``, which keeps the body up
-   in terminal stance (``trail``; it only ever raises the height);
+2. it then blends (smootherstep, by ``HEEL_RISE_START``) into that leg's heel rise with the knee of
+   ``knee.push_off_knee`` and the ankle dorsiflexed by ``HEEL_RISE_DORSIFLEXION_RAD``, which keeps the body up
+   in terminal stance (``heel_rise``; it only ever raises the height);
 3. from ``BRIDGE_START`` a cubic Hermite bridge joins it, value and slope, to the next leading leg's heel
    strike with the knee at ``KNEE_MIN_FLEXION_RAD`` (``next``), so the height is C1 across heel strikes and
    the landing knee starts at 5 deg without a jump in rate;
 4. on long strides a soft cap lowers the body in double support where the trailing leg, on its toe at
-   ``PUSH_OFF_PITCH_CAP_RAD``, could not keep its knee target (``cap``).
+   ``CAP_PITCH_RAD``, could not keep its knee target (``cap``).
 
 The heights are planned on a phase grid of ``HEIGHT_GRID_PER_CYCLE`` samples per cycle and interpolated C1
 (:func:`plan_pelvis_height`); metres, radians, t in normalised cycle time.
@@ -22,11 +22,12 @@ The heights are planned on a phase grid of ``HEIGHT_GRID_PER_CYCLE`` samples per
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
 from .._curves import grid_interpolant, smooth_max0, smootherstep, smoothstep
+from ..body import HumanModel
 from .foot_roll import FootRoll
 from .footprints import PHASE_OFFSET, Footprints
 from .knee import KNEE_MIN_FLEXION_RAD, LOADING_END, push_off_knee, stance_knee
@@ -38,21 +39,21 @@ __all__ = ["HeightPlanner", "plan_pelvis_height", "CAP_RV"]
 
 #: Step time by which the loading-response height has blended into the heel-rise construction, and the
 #: ankle dorsiflexion of that construction.
-TRAIL_START = 0.38
-PUSH_OFF_DORSIFLEXION_RAD = np.deg2rad(12.0)
+HEEL_RISE_START = 0.38
+HEEL_RISE_DORSIFLEXION_RAD = np.deg2rad(12.0)
 #: Step time from which the cubic Hermite bridge leads into the next heel strike.
 BRIDGE_START = 0.44
 #: The heel-rise construction only raises the height (C1 smooth maximum of this width, metres): where the
 #: hip is not yet far enough ahead for it, the flat foot's height stays.
-TRAIL_SMOOTH_M = 0.01
+HEEL_RISE_SMOOTH_M = 0.01
 
-#: Double support after a heel strike: where the trailing leg, at the pitch PUSH_OFF_PITCH_CAP_RAD, could keep
+#: Double support after a heel strike: where the trailing leg, at the pitch CAP_PITCH_RAD, could keep
 #: its knee target only with the body lower (long strides), the height is lowered towards that cap by a C1
 #: soft minimum (width CAP_SMOOTH_M) by at most CAP_MAX_DROP_M (the landing knee flexes more); after toe off
 #: the cap rises by CAP_GROWTH (metres per cycle^2) so the release is smooth. The drop is weighted by a
-#: smoothstep in the trailing cycle's rv over CAP_RV (none at slow speed, where the landing knee keeps its
+#: smoothstep in the trailing cycle's rv over CAP_RV (1/s; none at slow speed, where the landing knee keeps its
 #: loading-response norm; all of it on long strides).
-PUSH_OFF_PITCH_CAP_RAD = np.deg2rad(78.0)
+CAP_PITCH_RAD = np.deg2rad(78.0)
 CAP_SMOOTH_M = 0.05
 CAP_GROWTH = 40.0
 CAP_MAX_DROP_M = 0.06
@@ -77,11 +78,11 @@ class HeightPlanner:
     """What the height planner reads: the model, the level pelvis plan (height 0), both feet's footprints,
     the rolling foot and the legs' reach."""
 
-    model: object
+    model: HumanModel
     level: PelvisPlan
-    footprints: dict
-    roll: FootRoll
-    leg: LegReach
+    footprints: Mapping[str, Footprints]
+    foot_roll: FootRoll
+    reach: LegReach
 
     def heights(self, phi) -> np.ndarray:
         """Height of {B} (metres) at global phases phi (...), the four stages of the module docstring.
@@ -91,10 +92,10 @@ class HeightPlanner:
         phi = np.asarray(phi, dtype=np.float64)
         j = np.floor(2.0 * phi)
         t = phi - 0.5 * j
-        land, trail, nxt, cap, cap_w = self.step_heights(j, t)
-        s1 = smootherstep((t - LOADING_END) / (TRAIL_START - LOADING_END))
+        land, heel_rise, nxt, cap, cap_w = self.step_heights(j, t)
+        s1 = smootherstep((t - LOADING_END) / (HEEL_RISE_START - LOADING_END))
         with np.errstate(invalid="ignore"):
-            h = np.where(s1 > 0, land + s1 * smooth_max0(trail - land, TRAIL_SMOOTH_M), land)
+            h = np.where(s1 > 0, land + s1 * smooth_max0(heel_rise - land, HEEL_RISE_SMOOTH_M), land)
         late = t > BRIDGE_START
         if np.any(late):
             h[late] = self._bridge(j[late], t[late])
@@ -115,9 +116,9 @@ class HeightPlanner:
         tb = np.full(len(ju), BRIDGE_START)
         d = SLOPE_STEP
         tt = np.stack([tb - d, tb, tb + d, 0.5 - d + 0 * tb, 0.5 + 0 * tb, 0.5 + d + 0 * tb], -1)
-        la, tr, nx = self.step_heights(ju[:, None] + 0 * tt, tt, with_cap=False)[:3]
-        w1 = smootherstep((tt[:, :3] - LOADING_END) / (TRAIL_START - LOADING_END))
-        y0s = la[:, :3] + w1 * smooth_max0(tr[:, :3] - la[:, :3], TRAIL_SMOOTH_M)
+        la, hr, nx = self.step_heights(ju[:, None] + 0 * tt, tt, with_cap=False)[:3]
+        w1 = smootherstep((tt[:, :3] - LOADING_END) / (HEEL_RISE_START - LOADING_END))
+        y0s = la[:, :3] + w1 * smooth_max0(hr[:, :3] - la[:, :3], HEEL_RISE_SMOOTH_M)
         L = 0.5 - tb
         y0, m0 = y0s[:, 1], (y0s[:, 2] - y0s[:, 0]) / (2 * d) * L
         y1, m1 = nx[:, 4], (nx[:, 4] - nx[:, 3]) / d * L
@@ -130,54 +131,54 @@ class HeightPlanner:
 
     def step_heights(self, j, t, *, with_cap: bool = True):
         """Candidate heights of {B} (metres) in steps j (...) at local times t (...) since their heel strike:
-        (land, trail, next, cap, cap weight); NaN where out of reach (land, trail, next), cap +inf where
-        it does not apply (and everywhere without ``with_cap``).
+        (land, heel_rise, next, cap, cap weight); NaN where out of reach (land, heel_rise, next), cap +inf
+        where it does not apply (and everywhere without ``with_cap``).
 
         - land: the leading leg reaches its stance foot (heel strike roll, then flat) with the knee of
           ``stance_knee``; next: the other leg reaches its heel-strike foot pose with KNEE_MIN_FLEXION_RAD;
-        - trail: the leading leg, heel up in its push-off, has the knee of ``push_off_knee`` and the ankle
-          dorsiflexion PUSH_OFF_DORSIFLEXION_RAD (its foot pitch solved so its hip is where the plan puts it);
+        - heel_rise: the leading leg, heel up in its push-off, has the knee of ``push_off_knee`` and the ankle
+          dorsiflexion HEEL_RISE_DORSIFLEXION_RAD (its foot pitch solved so its hip is where the plan puts it);
         - cap: each leg in its own push-off, continued after its toe off (:meth:`_cap`).
         """
         phi = 0.5 * j + t
         T_B, q_body, psi_b = self.level.body(phi)
         even = np.mod(j, 2.0) == 0.0
-        land, trail, nxt = (np.zeros(np.shape(phi)) for _ in range(3))
+        land, heel_rise, nxt = (np.zeros(np.shape(phi)) for _ in range(3))
         cap = np.full(np.shape(phi), np.inf)
         cap_w = np.zeros(np.shape(phi))
         for side, is_lead in (("right", even), ("left", ~even)):
             fp = self.footprints[side]
-            hip = self.leg.hip(self.model, side, T_B, q_body)
+            hip = self.reach.hip(self.model, side, T_B, q_body)
             k = np.floor(0.5 * j) + np.where(is_lead, 0.0, np.where(even, 0.0, 1.0))
-            ankle = self.roll.ankle_of(heel_down_pose(fp, self.roll, k, np.where(is_lead, t, 0.0)))
+            ankle = self.foot_roll.ankle_of(heel_down_pose(fp, self.foot_roll, k, np.where(is_lead, t, 0.0)))
             rv, t_toe_off, t_heel_off, _ = fp.timing(k)
-            c_land = self.leg.hip_ceiling(hip, ankle, np.where(is_lead, stance_knee(t, rv), KNEE_MIN_FLEXION_RAD))
+            c_land = self.reach.hip_ceiling(hip, ankle, np.where(is_lead, stance_knee(t, rv), KNEE_MIN_FLEXION_RAD))
             land = np.where(is_lead, c_land, land)
             nxt = np.where(is_lead, nxt, c_land)
             sel = is_lead & (t >= LOADING_END)  # where the heel-rise construction is used
             if np.any(sel):
-                trail[sel] = self._trail(fp, k[sel], t[sel], t_heel_off[sel], t_toe_off[sel], hip[sel],
+                heel_rise[sel] = self._heel_rise(fp, k[sel], t[sel], t_heel_off[sel], t_toe_off[sel], hip[sel],
                                          psi_b[sel])
             if with_cap:
                 c_own, w_own = self._cap(fp, phi)
                 cap_w = np.where(c_own < cap, w_own, cap_w)
                 cap = np.minimum(cap, c_own)
-        return land, trail, nxt, cap, cap_w
+        return land, heel_rise, nxt, cap, cap_w
 
-    def _trail(self, fp: Footprints, k, t, t_heel_off, t_toe_off, hip, heading_b) -> np.ndarray:
+    def _heel_rise(self, fp: Footprints, k, t, t_heel_off, t_toe_off, hip, heading_b) -> np.ndarray:
         """Height (metres above the level plan's) at which the leading leg, its foot pitched about the rolling
-        toe, has the push-off knee and PUSH_OFF_DORSIFLEXION_RAD with its hip at the plan's forward position."""
+        toe, has the push-off knee and HEEL_RISE_DORSIFLEXION_RAD with its hip at the plan's forward position."""
         contact, heading = fp.at(k)
         path_heading = self.level.progression.heading_at_phi(k + PHASE_OFFSET[fp.side] + t)
         yaw = push_off_yaw(heading, path_heading, t, t_heel_off, t_toe_off)
         knee = push_off_knee(t, t_heel_off, t_toe_off)
         fb = np.stack([np.cos(heading_b), np.sin(heading_b)], -1)
         goal = np.sum(hip[..., :2] * fb, -1)
-        L1, L2 = self.leg.L1, self.leg.L2
+        L1, L2 = self.reach.L1, self.reach.L2
 
         def hip_of(pitch):
-            a = self.roll.ankle(contact, heading, yaw, pitch)
-            lean = PUSH_OFF_DORSIFLEXION_RAD + pitch
+            a = self.foot_roll.ankle(contact, heading, pitch, yaw)
+            lean = HEEL_RISE_DORSIFLEXION_RAD + pitch
             f = np.sum(a[..., :2] * fb, -1) + L2 * np.sin(lean) + L1 * np.sin(lean - knee)
             return f, a[..., 2] + L2 * np.cos(lean) + L1 * np.cos(lean - knee)
 
@@ -192,7 +193,7 @@ class HeightPlanner:
     def _cap(self, fp: Footprints, phi):
         """The trailing cap of foot ``fp`` at global phases phi (...) and its weight: in its own stance, from
         shortly before heel off until shortly after toe off, the highest height at which it keeps its knee
-        target with the foot at PUSH_OFF_PITCH_CAP_RAD (continued C1 after toe off, rising by CAP_GROWTH);
+        target with the foot at CAP_PITCH_RAD (continued C1 after toe off, rising by CAP_GROWTH);
         +inf elsewhere and where out of reach."""
         off = PHASE_OFFSET[fp.side]
         k_own = np.floor(phi - off)
@@ -204,7 +205,7 @@ class HeightPlanner:
         if np.any(sel):
             d = SLOPE_STEP
             ks, ts = k_own[sel], t_own[sel]
-            toe_off = fp.timing(ks)[1]
+            toe_off = toe_off_own[sel]
             ku, inv = np.unique(ks, return_inverse=True)
             c_in = self._cap_in_stance(fp, ks, np.minimum(ts, toe_off))
             c_end = self._cap_in_stance(fp, ku, fp.timing(ku)[1] - d)[inv.reshape(-1)]
@@ -217,15 +218,15 @@ class HeightPlanner:
 
     def _cap_in_stance(self, fp: Footprints, k, t) -> np.ndarray:
         """The cap of stances k at times t (...) up to toe off: highest height of {B} at which the leg reaches
-        its foot pitched to PUSH_OFF_PITCH_CAP_RAD with the push-off knee; +inf where out of reach."""
+        its foot pitched to CAP_PITCH_RAD with the push-off knee; +inf where out of reach."""
         _, t_toe_off, t_heel_off, _ = fp.timing(k)
         contact, heading = fp.at(k)
         T_c, q_c, path_heading = self.level.body(k + PHASE_OFFSET[fp.side] + t)
         yaw = push_off_yaw(heading, path_heading, t, t_heel_off, t_toe_off)
-        ankle = self.roll.ankle(contact, heading, yaw, np.full(np.shape(t), PUSH_OFF_PITCH_CAP_RAD))
-        hip = self.leg.hip(self.model, fp.side, T_c, q_c)
+        ankle = self.foot_roll.ankle(contact, heading, np.full(np.shape(t), CAP_PITCH_RAD), yaw)
+        hip = self.reach.hip(self.model, fp.side, T_c, q_c)
         with np.errstate(invalid="ignore"):
-            c = self.leg.hip_ceiling(hip, ankle, push_off_knee(t, t_heel_off, t_toe_off))
+            c = self.reach.hip_ceiling(hip, ankle, push_off_knee(t, t_heel_off, t_toe_off))
         return np.where(np.isnan(c), np.inf, c)
 
 

@@ -8,10 +8,12 @@ with that height; then each foot's stance and swing under it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Callable, Mapping
 
 import numpy as np
 
+from ..body import SIDES, HumanModel
 from ..path import Path
 from .feet import FootTrack
 from .foot_roll import FootRoll
@@ -23,9 +25,7 @@ from .progression import Progression
 from .stance import Stance
 from .swing import Swing
 
-__all__ = ["GaitPlan", "SIDES"]
-
-SIDES = ("right", "left")
+__all__ = ["GaitPlan"]
 
 #: Stances planned before the walk's first and after its last cycle (the height plan and the swings look
 #: back to the previous and ahead to the next footprints).
@@ -45,25 +45,26 @@ class GaitPlan:
     feet : ``"right"``/``"left"`` -> :class:`FootTrack`.
     """
 
-    model: object
+    model: HumanModel
     progression: Progression
     pelvis: PelvisPlan
     feet: Mapping[str, FootTrack]
 
     @classmethod
-    def build(cls, model, path: Path, speed_m_s: float, steps: int, *, periodic: bool) -> "GaitPlan":
+    def build(cls, model: HumanModel, path: Path, speed_m_s: float, steps: int, *, periodic: bool) -> "GaitPlan":
         """The plan of a walk of ``steps`` steps on ``path``; ``periodic`` for uniform straight walking (the
         height of {B} is planned over one step and repeated)."""
         progression = Progression.along(path, speed_m_s, model.hip_height, steps)
-        roll = FootRoll.of_model(model)
-        leg = LegReach.of_model(model)
+        foot_roll = FootRoll.of_model(model)
+        reach = LegReach.of_model(model)
         cycles = range(-CYCLES_BEFORE, int(np.ceil(steps / 2)) + 1 + CYCLES_AFTER)
-        footprints = {side: Footprints.plan(side, progression, model.hip_width, roll, cycles) for side in SIDES}
-        planner = HeightPlanner(model, PelvisPlan(progression), footprints, roll, leg)
+        footprints = MappingProxyType({side: Footprints.plan(side, progression, model.hip_width, foot_roll, cycles)
+                                       for side in SIDES})
+        planner = HeightPlanner(model, PelvisPlan(progression), footprints, foot_roll, reach)
         height: Callable = plan_pelvis_height(planner, periodic=periodic, phi_end=steps / 2)
         pelvis = PelvisPlan(progression, height)
         feet = {}
         for side in SIDES:
-            stance = Stance(side, model, footprints[side], roll, leg, pelvis)
+            stance = Stance(side, model, footprints[side], foot_roll, reach, pelvis)
             feet[side] = FootTrack(stance, Swing(stance))
-        return cls(model=model, progression=progression, pelvis=pelvis, feet=feet)
+        return cls(model=model, progression=progression, pelvis=pelvis, feet=MappingProxyType(feet))

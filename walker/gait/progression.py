@@ -37,8 +37,8 @@ class Progression:
     speed_m_s : the walk's speed, used where the path has no speeds of its own.
     leg_height_m : Ht, Boulic's leg height (``HumanModel.hip_height``).
     uniform : True when the speed never changes: then s and time are exactly linear in phi.
-    s_table_m, phi_table, time_table_s : the integrated tables (used when not ``uniform``), phi = 0 and
-        time = 0 at s = 0.
+    s_table_m, phi_table, time_table_s : the integrated tables (used when not ``uniform``): metres, cycles,
+        seconds; phi = 0 and time = 0 at s = 0 (read-only).
     stride_m, cycle_s : stride and cycle duration at the start of the walk.
     """
 
@@ -71,8 +71,11 @@ class Progression:
         tim = np.concatenate([[0.0], np.cumsum(0.5 * (dtime[1:] + dtime[:-1]) * ds)])
         i0 = int(np.searchsorted(s, 0.0))
         v0 = float(path.speed_at(0.0, speed_m_s))
+        phi, tim = phi - phi[i0], tim - tim[i0]
+        for table in (s, phi, tim):
+            table.setflags(write=False)
         return cls(path=path, speed_m_s=float(speed_m_s), leg_height_m=float(leg_height_m),
-                   uniform=path.is_uniform, s_table_m=s, phi_table=phi - phi[i0], time_table_s=tim - tim[i0],
+                   uniform=path.is_uniform, s_table_m=s, phi_table=phi, time_table_s=tim,
                    stride_m=float(stride(v0)), cycle_s=float(cycle_laws(v0 / leg_height_m).cycle_s))
 
     def s_of_phi(self, phi) -> np.ndarray:

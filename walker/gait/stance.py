@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._curves import smooth_max0, smoothstep
+from ..body import HumanModel
 from ..dh import wrap_angle
 from .foot_roll import FootRoll, pivot_share
 from .footprints import PHASE_OFFSET, T_FOOT_FLAT, Footprints
@@ -41,14 +42,14 @@ PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
 BISECTIONS = 16
 
 
-def heel_down_pose(footprints: Footprints, roll: FootRoll, k, t) -> np.ndarray:
+def heel_down_pose(footprints: Footprints, foot_roll: FootRoll, k, t) -> np.ndarray:
     """Foot pose T_F2W (..., 4, 4) of stances k at t (...) with the heel down: rolled from its toe-up
     heel-strike pitch at t = 0 to flat at ``T_FOOT_FLAT`` (a smoothstep), flat after."""
     pitch_hs = footprints.timing(k)[3]
     contact, heading = footprints.at(k)
     t = np.asarray(t, dtype=np.float64)
     u0 = np.clip(1.0 - t / T_FOOT_FLAT, 0.0, 1.0)
-    return roll.pose(contact, heading, smoothstep(u0, -pitch_hs))
+    return foot_roll.pose(contact, heading, smoothstep(u0, -pitch_hs))
 
 
 def push_off_yaw(footprint_heading, path_heading, t, t_heel_off, t_toe_off) -> np.ndarray:
@@ -63,10 +64,10 @@ class Stance:
     """The stance foot of leg ``side`` under a pelvis plan with its planned height."""
 
     side: str
-    model: object
+    model: HumanModel
     footprints: Footprints
-    roll: FootRoll
-    leg: LegReach
+    foot_roll: FootRoll
+    reach: LegReach
     pelvis: PelvisPlan
 
     def pose(self, k, t) -> np.ndarray:
@@ -79,16 +80,16 @@ class Stance:
         k = np.asarray(k, dtype=np.float64)
         t = np.asarray(t, dtype=np.float64)
         k, t = np.broadcast_arrays(k, t)
-        T = heel_down_pose(self.footprints, self.roll, k, t)
-        push = t >= LOADING_END
-        if not np.any(push):
-            return T, push
-        pitch, up, yaw, contact, heading = self._push_off(k[push], t[push], T[push])
+        T = heel_down_pose(self.footprints, self.foot_roll, k, t)
+        late = t >= LOADING_END  # where the heel may rise
+        if not np.any(late):
+            return T, late
+        pitch, up, yaw, contact, heading = self._push_off(k[late], t[late], T[late])
         T = T.copy()
-        T[push] = self.roll.pose(contact, heading, pitch, yaw)
-        mask = np.zeros(t.shape, dtype=bool)
-        mask[push] = up
-        return T, mask
+        T[late] = self.foot_roll.pose(contact, heading, pitch, yaw)
+        heel_up = np.zeros(t.shape, dtype=bool)
+        heel_up[late] = up
+        return T, heel_up
 
     def _push_off(self, k, t, T_flat):
         """Foot pitch (0 where the heel stays down), heel-up mask, yaw, footprint contact and heading of
@@ -96,19 +97,19 @@ class Stance:
         _, t_toe_off, t_heel_off, _ = self.footprints.timing(k)
         contact, heading = self.footprints.at(k)
         T_B2W, q_body, psi_b = self.pelvis.body(k + PHASE_OFFSET[self.side] + t)
-        hip = self.leg.hip(self.model, self.side, T_B2W, q_body)
-        k_flat = self.leg.knee(np.linalg.norm(self.roll.ankle_of(T_flat) - hip, axis=-1))
+        hip = self.reach.hip(self.model, self.side, T_B2W, q_body)
+        k_flat = self.reach.knee(np.linalg.norm(self.foot_roll.ankle_of(T_flat) - hip, axis=-1))
         knee = k_flat + smooth_max0(push_off_knee(t, t_heel_off, t_toe_off) - k_flat, PUSH_OFF_SMOOTH_RAD)
-        d_goal = self.leg.distance(knee)
+        d_goal = self.reach.distance(knee)
         yaw = push_off_yaw(heading, psi_b, t, t_heel_off, t_toe_off)
         cb, sb = np.cos(psi_b), np.sin(psi_b)
 
         def enough(pitch):
             # the heel is high enough: the knee at least at its goal and the ankle's dorsiflexion (shank lean
             # minus foot pitch, sagittal) within PUSH_OFF_DORSIFLEXION_MAX_RAD
-            v = self.roll.ankle(contact, heading, yaw, pitch) - hip
+            v = self.foot_roll.ankle(contact, heading, pitch, yaw) - hip
             fwd, upw = cb * v[..., 0] + sb * v[..., 1], v[..., 2]
-            a_th, kn = np.moveaxis(self.leg.planar(fwd, upw), -1, 0)
+            a_th, kn = np.moveaxis(self.reach.planar(fwd, upw), -1, 0)
             return (np.linalg.norm(v, axis=-1) <= d_goal) & (kn - a_th - pitch <= PUSH_OFF_DORSIFLEXION_MAX_RAD)
 
         up = ~enough(np.zeros_like(t))

@@ -56,13 +56,13 @@ class Swing:
         st = self.stance
         phi = np.asarray(k, dtype=np.float64) + PHASE_OFFSET[st.side] + np.asarray(t, dtype=np.float64)
         T_B2W, q_body, psi = st.pelvis.body(phi)
-        v = st.roll.ankle_of(T_F2W) - st.leg.hip(st.model, st.side, T_B2W, q_body)
+        v = st.foot_roll.ankle_of(T_F2W) - st.reach.hip(st.model, st.side, T_B2W, q_body)
         c, s_ = np.cos(psi), np.sin(psi)
         loc = np.stack([c * v[..., 0] + s_ * v[..., 1], -s_ * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
         # the planar leg spans the 3-D hip-ankle distance (the swing keeps that distance when it adds the
         # lateral offset), so its knee is the true knee
         scale = np.linalg.norm(loc, axis=-1) / np.hypot(loc[..., 0], loc[..., 2])
-        return loc, st.leg.planar(loc[..., 0] * scale, loc[..., 2] * scale)
+        return loc, st.reach.planar(loc[..., 0] * scale, loc[..., 2] * scale)
 
     def _ends(self, k, t_toe_off, dur):
         """The stance poses at both ends and their rates: (end poses (..., 4, 4, 4), local ankles (..., 4, 3),
@@ -83,17 +83,17 @@ class Swing:
         dur = 1.0 - t_toe_off
         u = np.clip((t - t_toe_off) / dur, 0.0, 1.0)
         Te, loc, ang, d_du = self._ends(k, t_toe_off, dur)
-        fwd, lat, up, pitch = self._sagittal(u, rv, t_toe_off, dur, loc, ang, self.stance.roll.pitch_of(Te), d_du)
+        fwd, lat, up, pitch = self._sagittal(u, rv, t_toe_off, dur, loc, ang, self.stance.foot_roll.pitch_of(Te), d_du)
         st = self.stance
         T_B2W, q_body, psi = st.pelvis.body(k + PHASE_OFFSET[st.side] + t_toe_off + u * dur)
-        hip = st.leg.hip(st.model, st.side, T_B2W, q_body)
+        hip = st.reach.hip(st.model, st.side, T_B2W, q_body)
         c, s_ = np.cos(psi), np.sin(psi)
         ankle = hip + np.stack([c * fwd - s_ * lat, s_ * fwd + c * lat, up], -1)
         psi0 = np.arctan2(Te[..., 0, 1, 0], Te[..., 0, 0, 0])
         psi1 = np.arctan2(Te[..., 2, 1, 0], Te[..., 2, 0, 0])
         R = rot_z(psi0 + smoothstep(u, wrap_angle(psi1 - psi0))) @ rot_y(pitch)
         ankle = self._clear(ankle, R, u)
-        return pose(R, ankle - np.einsum("...ij,...j->...i", R, st.roll.ankle_m))
+        return pose(R, ankle - np.einsum("...ij,...j->...i", R, st.foot_roll.ankle_m))
 
     def _sagittal(self, u, rv, t_toe_off, dur, loc, ang, pitch_e, d_du):
         """Ankle (forward, lateral, up) from the hip in the heading frame and the foot pitch along the swing:
@@ -114,7 +114,7 @@ class Swing:
         a_th = bo[..., 0, 0] + corr[..., 0]
         knee = bo[..., 0, 1] + corr[..., 1]
         a_sh = a_th - knee
-        L1, L2 = self.stance.leg.L1, self.stance.leg.L2
+        L1, L2 = self.stance.reach.L1, self.stance.reach.L2
         fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
         up = -L1 * np.cos(a_th) - L2 * np.cos(a_sh)
         lat = end_blend(u, v0[..., 1], v1[..., 1], dv0[..., 1], dv1[..., 1], BLEND_ORDER)
@@ -139,9 +139,9 @@ class Swing:
         sin(pi u) above the floor: a smooth maximum on the ankle height, faded out at both ends, where the
         stance poses are kept (the smooth maximum exceeds the ankle by up to CLEARANCE_SMOOTH_M / 2 even where
         no lift is needed, and a fade with a slope there would make the foot land with a vertical speed)."""
-        roll = self.stance.roll
-        low = lowest_point_z(ankle + np.einsum("...ij,...j->...i", R, roll.centre_m - roll.ankle_m), R,
-                             roll.semi_axes_m)
+        foot = self.stance.foot_roll
+        low = lowest_point_z(ankle + np.einsum("...ij,...j->...i", R, foot.centre_m - foot.ankle_m), R,
+                             foot.semi_axes_m)
         a = ankle[..., 2]
         need = a - low + SWING_CLEARANCE_PER_M * self.stance.model.height * np.sin(np.pi * u)
         fade = 1.0 - (1.0 - np.sin(np.pi * u) ** 2) ** CLEARANCE_FADE_ORDER

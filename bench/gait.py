@@ -15,7 +15,11 @@ speeds, paths and 40 samples per step), the largest knee rate of each leg (rad/s
 and finite-difference acceleration over all joints (rad/s, rad/s^2) and the knee flexion at heel strike
 (degrees), all measured on the returned Motion.
 
-Usage: ``python bench/gait.py [--json] [--repeats 7] [--steps 100] [--sps 50] [--smoothness]``.
+With ``--clinical`` it prints the normative feature table instead (``walker.clinical.NORMS``): for statures
+1.5-1.95 m and speeds 0.8-1.8 m/s, each feature of the right side's mean cycle (8-step walks, 40 samples per
+step), a ``*`` marking a value outside its norm, and the step width.
+
+Usage: ``python bench/gait.py [--json] [--repeats 7] [--steps 100] [--sps 50] [--smoothness | --clinical]``.
 """
 
 from __future__ import annotations
@@ -72,6 +76,50 @@ def smoothness(sps: int = 40) -> list[dict]:
     return rows
 
 
+CLINICAL_STATURES_M = (1.5, 1.6, 1.75, 1.85, 1.95)
+CLINICAL_SPEEDS_M_S = (0.8, 1.1, 1.3, 1.6, 1.8)
+
+
+def clinical_table(sps: int = 40, steps: int = 8) -> list[dict]:
+    """Per stature and speed: the feature values, timings and whether each is inside its norm."""
+    from walker import clinical
+
+    rows = []
+    for height in CLINICAL_STATURES_M:
+        model = walker.HumanModel(height)
+        lo, hi = walker.gait.speed_range(model)
+        for speed in CLINICAL_SPEEDS_M_S:
+            if not lo <= speed <= hi:
+                continue
+            m = walker.walk(model, speed, steps, sps)
+            feats = clinical.features(clinical.cycles(m, "right"))
+            width = float(clinical.step_widths(m).mean())
+            lo_w, hi_w = clinical.STEP_WIDTH_NORM_M
+            rows.append({"height_m": height, "speed_m_s": speed, "step_width_m": width,
+                         "step_width_ok": lo_w <= width <= hi_w,
+                         "features": [{"name": f.feature.name, "value": f.value, "percent": f.percent, "ok": f.ok}
+                                      for f in feats]})
+    return rows
+
+
+def _print_clinical(rows: list[dict]) -> None:
+    for height in sorted({r["height_m"] for r in rows}):
+        sub = [r for r in rows if r["height_m"] == height]
+        print(f"\nstature {height:.2f} m" + "".join(f"{r['speed_m_s']:>13.1f}" for r in sub) + "  m/s")
+        for k, f0 in enumerate(sub[0]["features"]):
+            cells = []
+            for r in sub:
+                f = r["features"][k]
+                at = "" if f["percent"] is None else f"@{f['percent']:.0f}"
+                cells.append(f"{f['value']:6.1f}{at:4s}{'' if f['ok'] else '*':1s}")
+            print(f"  {f0['name']:30s}" + "".join(f"{c:>13s}" for c in cells))
+        print(f"  {'step width (m)':30s}" + "".join(f"{r['step_width_m']:9.3f}{'' if r['step_width_ok'] else '*':4s}"
+                                               for r in sub))
+    bad = sum(not f["ok"] for r in rows for f in r["features"]) + sum(not r["step_width_ok"] for r in rows)
+    total = sum(len(r["features"]) + 1 for r in rows)
+    print(f"\n{total - bad} of {total} features inside their norms (* outside); walks of 8 steps, 40 samples per step")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -79,7 +127,12 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--sps", type=int, default=50, help="samples per step")
     ap.add_argument("--smoothness", action="store_true", help="print knee/joint rates of the test walks")
+    ap.add_argument("--clinical", action="store_true", help="print the normative feature table")
     args = ap.parse_args(argv)
+    if args.clinical:
+        rows = clinical_table()
+        print(json.dumps(rows, indent=2)) if args.json else _print_clinical(rows)
+        return 0
     if args.smoothness:
         rows = smoothness()
         if args.json:

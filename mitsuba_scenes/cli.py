@@ -3,7 +3,8 @@
     walker render --speed 1.3 --steps 4 --view 45 --size 640x480 --out frames/
     walker sweep shots.toml --out sweep/
     walker plot --out joint_profiles.png
-    walker export --bvh walk.bvh
+    walker plot --clinical --out clinical.png
+    walker export --bvh walk.bvh --csv angles.csv
 
 Bad input (unknown view, bad size, unusable output folder, an existing output without ``--overwrite``) prints
 ONE line ``walker: error: ...`` on stderr and exits with code 2 before anything is written.
@@ -106,14 +107,18 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Plot joint-angle profiles over one gait cycle (like the paper's Figures 9 "
                        "and 10) to an image file. Needs the optional extra: pip install \"walker[plot]\".")
     _add_motion_args(p)
-    p.add_argument("--out", default="joint_profiles.png", help="image file, .png/.pdf/.svg "
-                   "(default joint_profiles.png)")
+    p.add_argument("--out", default=None, help="image file, .png/.pdf/.svg (default joint_profiles.png, or "
+                   "clinical.png with --clinical)")
+    p.add_argument("--clinical", action="store_true", help="the clinical gait report instead: pelvis, hip, knee, "
+                   "ankle and foot progression angles over the gait cycle against adult norms")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
 
-    p = sub.add_parser("export", help="export the walk as BVH motion capture",
-                       description="Export the walk's skeleton motion as a BVH file (Blender, MotionBuilder...).")
+    p = sub.add_parser("export", help="export the walk as BVH motion capture or clinical angles (CSV)",
+                       description="Export the walk's skeleton motion as a BVH file (Blender, MotionBuilder...) "
+                       "and/or its per-frame clinical gait angles as CSV.")
     _add_motion_args(p)
-    p.add_argument("--bvh", required=True, help="BVH file to write")
+    p.add_argument("--bvh", default=None, help="BVH file to write")
+    p.add_argument("--csv", default=None, help="CSV file of per-frame clinical angles (degrees) to write")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     return parser
 
@@ -218,21 +223,26 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_plot(args) -> int:
+    if args.out is None:
+        args.out = "clinical.png" if args.clinical else "joint_profiles.png"
     if not args.out.strip():
         raise ValueError("--out must name a file, got an empty string")
-    if args.steps < 2:
-        raise ValueError(f"--steps must be >= 2 for a plot over one gait cycle (a cycle is two steps), "
+    least = 3 if args.clinical else 2
+    if args.steps < least:
+        raise ValueError(f"--steps must be >= {least} for a plot over one gait cycle of "
+                         f"{'each side' if args.clinical else 'the right side'} (a cycle is two steps), "
                          f"got {args.steps}")
     out = Path(args.out)
     _check_new_file(out, args.overwrite, "--out")
     try:
-        from walker.plot import plot_joint_profiles
+        from walker.plot import plot_clinical, plot_joint_profiles
     except ImportError as exc:
         raise ImportError(f"walker plot is not available: {exc}") from None
     motion = _make_motion(args)
+    draw = plot_clinical if args.clinical else plot_joint_profiles
     try:
         with _os_errors("--out", out):
-            plot_joint_profiles(motion, out, overwrite=args.overwrite)
+            draw(motion, out, overwrite=args.overwrite)
     except ImportError as exc:
         raise ImportError(f"walker plot needs matplotlib: pip install \"walker[plot]\" ({exc})") from None
     print(f"wrote {out}")
@@ -240,14 +250,24 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    if not args.bvh.strip():
-        raise ValueError("--bvh must name a file, got an empty string")
-    out = Path(args.bvh)
-    _check_new_file(out, args.overwrite, "--bvh")
+    targets = [(flag, value) for flag, value in (("--bvh", args.bvh), ("--csv", args.csv)) if value is not None]
+    if not targets:
+        raise ValueError("give --bvh FILE and/or --csv FILE to say what to export")
+    for flag, value in targets:
+        if not value.strip():
+            raise ValueError(f"{flag} must name a file, got an empty string")
+        _check_new_file(Path(value), args.overwrite, flag)
     motion = _make_motion(args)
-    with _os_errors("--bvh", out):
-        motion.to_bvh(out, overwrite=args.overwrite)
-    print(f"wrote {out} ({motion.n_frames} frames)")
+    from walker.clinical import write_csv
+
+    for flag, value in targets:
+        out = Path(value)
+        with _os_errors(flag, out):
+            if flag == "--bvh":
+                motion.to_bvh(out, overwrite=args.overwrite)
+            else:
+                write_csv(motion, out, overwrite=args.overwrite)
+        print(f"wrote {out} ({motion.n_frames} frames)")
     return 0
 
 

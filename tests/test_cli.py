@@ -234,3 +234,13 @@ def test_a_dead_worker_is_one_line_not_a_traceback(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(render_mod, "render_sequence", dies)
     assert main(["render", *TINY, "--out", str(tmp_path / "o")]) == 1
     _one_error_line(capsys, "worker", "--size")
+
+
+def test_export_csv_and_clinical_plot(tmp_path, capsys):
+    csv, png = tmp_path / "angles.csv", tmp_path / "clinical.png"
+    assert main(["export", "--csv", str(csv), "--steps", "2", "--samples-per-step", "5"]) == 0
+    assert "wrote" in capsys.readouterr().out and csv.read_text().startswith("# walker clinical gait angles")
+    assert main(["plot", "--clinical", "--out", str(png), "--steps", "4", "--samples-per-step", "8"]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert main(["export", "--steps", "2"]) == 2
+    assert "--bvh FILE and/or --csv FILE" in capsys.readouterr().err

@@ -164,3 +164,23 @@ def test_importing_walker_does_not_import_matplotlib():
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
     assert out.stdout.strip() == "False"
+
+
+def test_clinical_report_has_nine_panels_with_both_sides_and_the_norms(tmp_path):
+    import walker
+    from walker import clinical
+    from walker.plot import plot_clinical
+
+    m = walker.walk(walker.HumanModel(1.7), 1.2, 6, 20)
+    fig = plot_clinical(m, tmp_path / "clinical.png")
+    assert (tmp_path / "clinical.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    axes = fig.axes
+    assert len(axes) == 9
+    for ax, name in zip(axes, clinical.PANELS):
+        labels = [line.get_label() for line in ax.get_lines()]
+        assert any(lab.startswith("right") for lab in labels) and any(lab.startswith("left") for lab in labels)
+        y = [line for line in ax.get_lines() if line.get_label().startswith("right")][0].get_ydata()
+        np.testing.assert_allclose(y, clinical.cycles(m, "right").mean[name])
+    knee = axes[clinical.PANELS.index("knee_flexion")]
+    assert len(knee.patches) == 3  # loading peak, stance minimum and swing peak boxes
+    assert "Perry & Burnfield" in fig._supxlabel.get_text()

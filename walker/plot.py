@@ -1,4 +1,5 @@
-"""Joint-angle profiles over a gait cycle, in the spirit of the paper's Figures 9 (legs) and 10 (arms).
+"""Plots of a walk: joint-angle profiles over a gait cycle, in the spirit of the paper's Figures 9 (legs) and
+10 (arms), and the clinical gait report (``walker.clinical``) against adult norms.
 
 matplotlib is an optional extra (``pip install "walker[plot]"``); it is imported only when a plot is made,
 and only through its object-oriented API with the Agg canvas (no display, no pyplot global state).
@@ -11,13 +12,14 @@ from typing import Sequence
 
 import numpy as np
 
-from .validation import check_int, check_range
+from . import clinical
 from .dual_elbow import DualElbowChain
 from .elbow import ElbowChain
 from .files import check_target, write_atomic
 from .motion import Motion
+from .validation import check_int, check_range
 
-__all__ = ["FORMATS", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles"]
+__all__ = ["FORMATS", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles", "plot_clinical"]
 
 #: File suffixes accepted by ``plot_joint_profiles(path=...)`` and the matplotlib format used for each.
 FORMATS: dict[str, str] = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
@@ -144,20 +146,7 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     limbs = tuple(limbs)
     if not limbs or any(limb not in _LIMB_TITLES for limb in limbs) or len(set(limbs)) != len(limbs):
         raise ValueError(f"limbs must be distinct names from {', '.join(_LIMB_TITLES)}, got {limbs!r}")
-    fmt = None
-    if path is not None:
-        path = Path(path)
-        fmt = FORMATS.get(path.suffix.lower())
-        if fmt is None:
-            raise ValueError(f"path must end in one of {', '.join(FORMATS)}, got {str(path)!r}")
-        check_target(path, overwrite)
-    dpi = check_int(dpi, 10, "dpi", hi=1200)
-    try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError as exc:
-        raise ImportError('walker.plot needs matplotlib, an optional extra: pip install "walker[plot]"') from exc
-
+    path, fmt, dpi, Figure, FigureCanvasAgg = _prepare(path, overwrite, dpi)
     columns = [joint_profiles(motion, limb, cycle=cycle, mirror_left=mirror_left) for limb in limbs]
     fig = Figure(figsize=(4.5 * len(limbs), 11.0) if figsize is None else figsize, dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
@@ -172,6 +161,24 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     if path is not None:
         write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi), overwrite=overwrite)
     return fig
+
+
+def _prepare(path, overwrite: bool, dpi: int):
+    """(path or None, matplotlib format, dpi, Figure, FigureCanvasAgg), checked before anything is drawn."""
+    fmt = None
+    if path is not None:
+        path = Path(path)
+        fmt = FORMATS.get(path.suffix.lower())
+        if fmt is None:
+            raise ValueError(f"path must end in one of {', '.join(FORMATS)}, got {str(path)!r}")
+        check_target(path, overwrite)
+    dpi = check_int(dpi, 10, "dpi", hi=1200)
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError as exc:
+        raise ImportError('walker.plot needs matplotlib, an optional extra: pip install "walker[plot]"') from exc
+    return path, fmt, dpi, Figure, FigureCanvasAgg
 
 
 def _toe_offs(motion: Motion) -> dict[str, int]:
@@ -205,3 +212,84 @@ def _draw_column(axes, title: str, x, q, toe_off, mirror_left: bool, cycle: bool
     axes[-1].set_xlabel("% gait cycle (right heel strike = 0)" if cycle else "time (s)")
     if cycle:
         axes[-1].set_xlim(0.0, 100.0)
+
+
+#: Panel titles of the clinical report, in ``clinical.PANELS`` order.
+_PANEL_TITLES = {"pelvic_tilt": "Pelvic tilt (ant +)", "pelvic_obliquity": "Pelvic obliquity (up +)",
+                 "pelvic_rotation": "Pelvic rotation (int +)", "hip_flexion": "Hip flexion",
+                 "hip_adduction": "Hip adduction", "hip_rotation": "Hip rotation (int +)",
+                 "knee_flexion": "Knee flexion", "ankle_dorsiflexion": "Ankle dorsiflexion",
+                 "foot_progression": "Foot progression (int +)"}
+_NORM_SOURCE = ("Boxes and bars: adult norms at self-selected speed (Perry & Burnfield 2010; Winter 2009; "
+                "Kadaba et al. 1990). Bands: mean +- SD over the cycles.")
+
+
+def plot_clinical(motion: Motion, path=None, *, skip: tuple[int, int] = (0, 0), overwrite: bool = False,
+                  dpi: int = 100, figsize: tuple[float, float] | None = None):
+    """The nine standard panels of a gait report (``clinical.PANELS``), both sides' mean and SD over their
+    cycles (% of the gait cycle from heel strike), against the adult normative features of
+    ``clinical.NORMS``: a box spans a feature's value and timing ranges, a bar its value range at its
+    event; vertical lines mark each side's mean toe off.
+
+    Parameters
+    ----------
+    motion : a ``walker.Motion`` (a walk).
+    path : optional output file (.png, .pdf or .svg), written atomically.
+    skip : cycles left out at the start and the end (``clinical.cycles``).
+    overwrite, dpi, figsize : as :func:`plot_joint_profiles` (default 12 x 10 inches).
+
+    Returns
+    -------
+    matplotlib.figure.Figure (3 x 3 axes) on an Agg canvas.
+
+    Raises
+    ------
+    ImportError, ValueError, FileExistsError as :func:`plot_joint_profiles`; ValueError if a side has no
+    complete gait cycle.
+    """
+    path, fmt, dpi, Figure, FigureCanvasAgg = _prepare(path, overwrite, dpi)
+    angles = clinical.angles(motion)
+    stats = {side: clinical.cycles(motion, side, clinical=angles, skip=skip) for side in ("right", "left")}
+    fig = Figure(figsize=(12.0, 10.0) if figsize is None else figsize, dpi=dpi, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(3, 3, sharex=True)
+    for ax, name in zip(axes.ravel(), clinical.PANELS):
+        _norm_marks(ax, name, stats["right"].toe_off_percent)
+        for side, color in (("right", "tab:red"), ("left", "tab:blue")):
+            st = stats[side]
+            ax.fill_between(st.percent, st.mean[name] - st.sd[name], st.mean[name] + st.sd[name], color=color,
+                            alpha=0.2, lw=0)
+            ax.plot(st.percent, st.mean[name], color=color, label=f"{side} ({st.n_cycles} cycles)")
+            ax.axvline(st.toe_off_percent, color=color, lw=0.6, ls=":")
+        ax.set_title(_PANEL_TITLES[name], fontsize="medium")
+        ax.set_xlim(0.0, 100.0)
+        ax.grid(True, lw=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("degrees")
+    for ax in axes[-1]:
+        ax.set_xlabel("% gait cycle (heel strike = 0)")
+    axes[0, 0].legend(loc="best", fontsize="small")
+    speed = motion.meta.get("speed_m_s")
+    fig.suptitle("Clinical gait angles" + (f", {float(speed):.2f} m/s" if speed is not None else ""))
+    fig.supxlabel(_NORM_SOURCE, fontsize="small")
+    if path is not None:
+        write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi), overwrite=overwrite)
+    return fig
+
+
+def _norm_marks(ax, name: str, toe_off_percent: float) -> None:
+    """Draw the normative features of one angle: boxes for timed extrema, bars for values at an event."""
+    from matplotlib.patches import Rectangle
+
+    for f in clinical.NORMS:
+        if f.angle != name:
+            continue
+        lo, hi = f.value
+        if f.timing is not None:
+            ax.add_patch(Rectangle((f.timing[0], lo), f.timing[1] - f.timing[0], hi - lo, fc="0.85", ec="0.5",
+                                   lw=0.6, zorder=0))
+        elif f.kind == "at":
+            x = toe_off_percent if f.window is None else f.window[0]
+            ax.plot([x, x], [lo, hi], color="0.4", lw=3, alpha=0.6, zorder=0, solid_capstyle="butt")
+        elif f.kind == "stance_mean":
+            ax.add_patch(Rectangle((0.0, lo), toe_off_percent, hi - lo, fc="0.9", ec="0.6", lw=0.6, zorder=0))

@@ -11,7 +11,7 @@ poses, vectorised over frames. Goal: >= 100,000 frames/s on the 2-core machine, 
 - a turning walk of the same length (a polyline, solved directly).
 
 With ``--smoothness`` it prints instead, for the walks of tests/test_walk_constraints.py (same statures,
-speeds, paths and 40 samples per step), the largest knee rate of each leg (rad/s), the largest joint rate
+speeds, paths and 40 samples per step; each also from and into standing), the largest knee rate of each leg (rad/s), the largest joint rate
 and finite-difference acceleration over all joints (rad/s, rad/s^2) and the knee flexion at heel strike
 (degrees), all measured on the returned Motion.
 
@@ -54,10 +54,15 @@ SMOOTHNESS_WALKS = CONSTRAINT_WALKS
 
 
 def smoothness(sps: int = 40) -> list[dict]:
-    """Knee and joint rates / accelerations of the SMOOTHNESS_WALKS (see the module docstring)."""
+    """Knee and joint rates / accelerations of the SMOOTHNESS_WALKS, each also from and into standing
+    (``+standing``, with at least ``walker.gait.min_steps`` steps; see the module docstring)."""
     rows = []
-    for name, (height, speed, steps, path) in SMOOTHNESS_WALKS.items():
-        m = walker.walk(walker.HumanModel(height), speed, steps, sps, path=path)
+    walks = [(name, w, "steady") for name, w in SMOOTHNESS_WALKS.items()]
+    walks += [(name + "+standing", w, "standing") for name, w in SMOOTHNESS_WALKS.items()]
+    for name, (height, speed, steps, path), ends in walks:
+        model = walker.HumanModel(height)
+        steps = max(steps, walker.gait.min_steps(model, speed, path, start=ends, stop=ends))
+        m = walker.walk(model, speed, steps, sps, path=path, start=ends, stop=ends)
         dt = np.diff(m.times)
         row = {"walk": name}
         rate, acc = 0.0, 0.0
@@ -138,11 +143,11 @@ def main(argv=None) -> int:
         if args.json:
             print(json.dumps(rows, indent=2))
             return 0
-        print(f"{'walk (SPS 40)':20s} {'R knee':>8s} {'L knee':>8s} {'max rate':>9s} {'max acc':>9s} "
+        print(f"{'walk (SPS 40)':26s} {'R knee':>8s} {'L knee':>8s} {'max rate':>9s} {'max acc':>9s} "
               f"{'knee at HS':>12s}")
-        print(f"{'':20s} {'rad/s':>8s} {'rad/s':>8s} {'rad/s':>9s} {'rad/s^2':>9s} {'deg':>12s}")
+        print(f"{'':26s} {'rad/s':>8s} {'rad/s':>8s} {'rad/s':>9s} {'rad/s^2':>9s} {'deg':>12s}")
         for r in rows:
-            print(f"{r['walk']:20s} {r['right_knee_rate']:8.2f} {r['left_knee_rate']:8.2f} {r['max_rate']:9.2f} "
+            print(f"{r['walk']:26s} {r['right_knee_rate']:8.2f} {r['left_knee_rate']:8.2f} {r['max_rate']:9.2f} "
                   f"{r['max_acc']:9.0f} {r['knee_hs_min']:5.1f}-{r['knee_hs_max']:5.1f}")
         return 0
 

@@ -1,6 +1,7 @@
 """The ``walker`` command line: render a walk to EXR frames, play a camera sweep, plot joint profiles, export BVH.
 
     walker render --speed 1.3 --steps 4 --view 45 --size 640x480 --out frames/
+    walker render --from-standing --view side --fixed --out frames/
     walker sweep shots.toml --out sweep/
     walker plot --out joint_profiles.png
     walker plot --clinical --out clinical.png
@@ -63,6 +64,10 @@ def _add_motion_args(p: argparse.ArgumentParser, steps_default: int = 4) -> None
     g.add_argument("--samples-per-step", type=int, default=25, metavar="N",
                    help="frames per step (default 25)")
     g.add_argument("--height-m", type=float, default=1.75, help="stature of the walker, metres (default 1.75)")
+    g.add_argument("--start", default="steady", help="steady (default: in mid-stride) or standing (from quiet "
+                   "standing, one extra short first step)")
+    g.add_argument("--stop", default="steady", help="steady (default) or standing (slow down and stand still)")
+    g.add_argument("--from-standing", action="store_true", help="shorthand for --start standing --stop standing")
 
 
 def _add_render_args(p: argparse.ArgumentParser, out_default: str) -> None:
@@ -141,8 +146,12 @@ def _make_motion(args, min_frames: int = 1):
         model = walker.HumanModel(height=args.height_m)
     except ValueError as exc:
         raise ValueError(f"--height-m: {exc}") from None
+    start, stop = ("standing", "standing") if args.from_standing else (args.start, args.stop)
+    for flag, value in (("--start", start), ("--stop", stop)):
+        if value not in ("steady", "standing"):
+            raise ValueError(f"{flag} must be steady or standing, got {value!r}")
     try:
-        return walker.walk(model, args.speed, args.steps, samples_per_step=sps)
+        return walker.walk(model, args.speed, args.steps, samples_per_step=sps, start=start, stop=stop)
     except ValueError as exc:
         raise ValueError(f"--speed/--steps: {exc}") from None
 

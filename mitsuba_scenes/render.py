@@ -261,8 +261,23 @@ def _check_out_dir(out_dir) -> Path:
     return out
 
 
-def _strobe_frames(idx: list[int], poses: int) -> list[int]:
+def _held(motion, idx: list[int]) -> tuple[int, int]:
+    """Frames of standing held at the start and the end of a walk rendered whole (``walker.walk`` meta)."""
+    if list(idx) != list(range(motion.n_frames)):
+        return 0, 0
+    return int(motion.meta.get("held_frames_start", 0)), int(motion.meta.get("held_frames_stop", 0))
+
+
+def _strobe_frames(idx: list[int], poses: int, held: tuple[int, int] = (0, 0)) -> list[int]:
+    """``poses`` of the frames ``idx`` evenly spaced; of a walk that starts or stops standing (``held``
+    frames at either end of ``idx``) one pose in each hold and the others spread over the walking."""
     k = min(poses, len(idx))
+    moving = idx[held[0]:len(idx) - held[1]]
+    inner = k - (held[0] > 0) - (held[1] > 0)
+    if any(held) and 1 <= inner <= len(moving):
+        a, b = int(held[0] > 0), int(held[1] > 0)
+        picks = np.round(np.linspace(0, len(moving) - 1, inner + a + b)[a:inner + a]).astype(int)
+        return [idx[0]] * (held[0] > 0) + [moving[p] for p in picks] + [idx[-1]] * (held[1] > 0)
     picks = np.unique(np.round(np.linspace(0, len(idx) - 1, k)).astype(int))
     return [idx[p] for p in picks]
 
@@ -332,8 +347,8 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     width, height = scenes[0].camera.width, scenes[0].camera.height  # an explicit Camera's own size wins
     strobe = None
     if preview:
-        strobe = strobe_scene(motion, _strobe_frames(idx, strobe_poses), _strobe_view(view), width, height,
-                              floor, **options)
+        strobe = strobe_scene(motion, _strobe_frames(idx, strobe_poses, _held(motion, idx)), _strobe_view(view),
+                              width, height, floor, **options)
     t_describe = time.perf_counter()
 
     paths, previews, existing = _plan_outputs(out, motion, idx, preview, overwrite)

@@ -244,3 +244,18 @@ def test_export_csv_and_clinical_plot(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert main(["export", "--steps", "2"]) == 2
     assert "--bvh FILE and/or --csv FILE" in capsys.readouterr().err
+
+
+def test_walks_from_and_into_standing(tmp_path, capsys):
+    """--from-standing (or --start/--stop standing): one extra step and the held standing frames; too few steps
+    and unknown ends are one-line usage errors."""
+    steady, standing = tmp_path / "steady.csv", tmp_path / "standing.csv"
+    assert main(["export", "--csv", str(steady), "--steps", "6", "--samples-per-step", "5"]) == 0
+    assert main(["export", "--csv", str(standing), "--steps", "6", "--samples-per-step", "5", "--from-standing"]) == 0
+    rows = [sum(1 for line in p.read_text().splitlines() if not line.startswith("#")) - 1 for p in (steady, standing)]
+    assert rows[0] == 6 * 5 + 1 and rows[1] > rows[0] + 5
+    capsys.readouterr()
+    assert main(["export", "--csv", str(tmp_path / "a.csv"), "--steps", "1", "--start", "standing"]) == 2
+    _one_error_line(capsys, "--speed/--steps", "steps must be at least")
+    assert main(["export", "--csv", str(tmp_path / "b.csv"), "--stop", "sitting"]) == 2
+    _one_error_line(capsys, "--stop must be steady or standing")

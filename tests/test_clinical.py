@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 import walker
+from walker.gait.foot_roll import FootRoll
+from walker.gait.footprints import STEP_WIDTH_PER_M, TOE_OUT_RAD
 from walker import clinical
 from walker._geometry import rot_x, rot_y, rot_z
 
@@ -141,7 +143,16 @@ def test_features_of_a_known_curve(walk):
 def test_step_width_is_measured_across_the_walking_direction(walk):
     w = clinical.step_widths(walk)
     assert len(w) == 8  # 9 heel strikes, alternating feet
-    np.testing.assert_allclose(w, walker.HumanModel(1.75).hip_width, atol=1e-9)
+    # the ankles are STEP_WIDTH_PER_M x stature apart; each heel centre lies behind its ankle along the foot,
+    # which toes out by TOE_OUT_RAD, so the heels are closer by about twice that distance times sin(toe-out)
+    # (the toe-up foot at heel strike shortens it a little: within 3 mm)
+    model = walker.HumanModel(1.75)
+    roll = FootRoll.of_model(model)
+    behind = roll.ankle_m[0] - (roll.centre_m[0] - roll.semi_axes_m[0])  # heel centre behind the ankle, metres
+    expected = STEP_WIDTH_PER_M * model.height - 2.0 * behind * np.sin(TOE_OUT_RAD)
+    assert np.ptp(w) < 1e-9  # the same at every step
+    assert abs(w[0] - expected) < 0.003
+    assert clinical.STEP_WIDTH_NORM_M[0] <= w[0] <= clinical.STEP_WIDTH_NORM_M[1]
 
 
 def test_csv_has_a_documented_header_and_the_angles(walk, tmp_path):
@@ -159,3 +170,17 @@ def test_csv_has_a_documented_header_and_the_angles(walk, tmp_path):
     np.testing.assert_allclose(rows[:, 1], walk.times, atol=5e-7)
     with pytest.raises(FileExistsError):
         clinical.write_csv(walk, path)
+
+
+def test_events_of_a_walk_from_and_into_standing():
+    """No heel strike at the first frame (both feet already down, flat), one at every landing after a swing,
+    including the closing step that sets the trailing foot down flat beside the other: 7 landings for the
+    first step and 6 more."""
+    m = walker.walk(walker.HumanModel(1.75), 1.3, 6, 10, start="standing", stop="standing")
+    ev = clinical.events(m)
+    strikes = sorted(int(i) for side in ("right", "left") for i in ev.heel_strikes[side])
+    assert len(strikes) == 7 and strikes[0] > m.meta["held_frames_start"]
+    assert strikes[-1] < m.n_frames - m.meta["held_frames_stop"]
+    last = "right" if strikes[-1] in ev.heel_strikes["right"] else "left"
+    assert m.phase[last][strikes[-1]] == 1  # the closing foot lands flat
+    assert sum(len(v) for v in ev.toe_offs.values()) == 7

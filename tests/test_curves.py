@@ -1,10 +1,11 @@
-"""walker._curves: periodic PCHIP, cubic Hermite pieces, the grid interpolant, end blends, smooth steps and maxima."""
+"""walker._curves: periodic PCHIP, cubic Hermite pieces and knot splines, the grid interpolant, end blends, smooth
+steps and maxima, the bracketed root."""
 
 import numpy as np
 import pytest
 
-from walker._curves import (cubic_hermite, end_blend, grid_interpolant, pchip_periodic, smooth_max, smooth_max0,
-                            smootherstep, smoothstep)
+from walker._curves import (bracketed_root, cubic_hermite, end_blend, grid_interpolant, knot_spline, pchip_periodic,
+                            smooth_max, smooth_max0, smootherstep, smoothstep)
 
 
 def test_pchip_periodic_properties():
@@ -100,3 +101,28 @@ def test_smooth_max_bounds():
     assert np.all(m >= np.maximum(a, b)) and np.all(m <= np.maximum(a, b) + w / 2 + 1e-15)
     np.testing.assert_array_equal(m, smooth_max(b, a, w))
     assert m[0] == pytest.approx(w / 2)
+
+
+def test_bracketed_root_is_exact_for_lines_and_moves_continuously():
+    """Bisection, then the last bracket's secant: exact for a linear residual, and continuous where the root
+    approaches the bracket's end (a bisection midpoint would stay half a bracket away)."""
+    a = np.array([1e-9, 0.3, 0.999999])
+    np.testing.assert_allclose(bracketed_root(lambda p: a - p, np.zeros(3), np.ones(3), 16), a, atol=1e-15)
+    np.testing.assert_allclose(bracketed_root(lambda p: np.cos(p) - 0.5, np.zeros(1), np.full(1, 2.0), 16),
+                               np.pi / 3, atol=1e-8)
+
+
+def test_knot_spline_passes_its_knots_with_pchip_slopes_and_given_end_slopes():
+    x = np.array([0.0, 0.3, 0.6, 1.0])
+    y = np.array([1.0, 3.0, 2.0, 2.5])
+    u = np.linspace(0.0, 1.0, 100001)
+    s = knot_spline(u, x, y, -2.0, 4.0)
+    np.testing.assert_allclose(knot_spline(x, x, y, -2.0, 4.0), y, atol=1e-15)
+    d = np.gradient(s, u)
+    assert d[0] == pytest.approx(-2.0, abs=1e-3) and d[-1] == pytest.approx(4.0, abs=1e-3)
+    i = np.searchsorted(u, 0.3)
+    assert abs(d[i]) < 1e-3 and s.max() == pytest.approx(3.0, abs=1e-12)  # the interior peak knot is the peak
+    h = 1e-7  # C1: the one-sided slopes agree at each interior knot
+    for xk in x[1:-1]:
+        f = knot_spline(np.array([xk - h, xk, xk + h]), x, y, -2.0, 4.0)
+        assert (f[2] - f[1]) / h == pytest.approx((f[1] - f[0]) / h, abs=1e-4)

@@ -269,3 +269,14 @@ def test_long_sequences_get_a_subsampled_real_time_gif(motion, tmp_path, monkeyp
     with Image.open(tmp_path / "sequence.gif") as im:
         assert im.n_frames == 2  # frames 0 and 3 (every 3rd frame)
         assert im.info["duration"] == int(round(1000 * 3 * dt / 10)) * 10
+
+
+def test_strobe_poses_of_a_walk_from_and_into_standing():
+    """One pose in each standing hold, the others spread over the walking (not several of the same stance)."""
+    from mitsuba_scenes.render import _strobe_frames
+
+    assert _strobe_frames(list(range(101)), 6) == [0, 20, 40, 60, 80, 100]
+    both = _strobe_frames(list(range(170)), 6, (22, 22))
+    assert both[0] == 0 and both[-1] == 169 and all(22 <= f < 148 for f in both[1:-1]) and len(both) == 6
+    start = _strobe_frames(list(range(170)), 6, (22, 0))
+    assert start[0] == 0 and start[-1] == 169 and all(f >= 22 for f in start[1:])

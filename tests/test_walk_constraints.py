@@ -17,7 +17,10 @@ from walker import gait
 from walker.testing import CONSTRAINT_WALKS
 
 SPS = 40
-WALKS = CONSTRAINT_WALKS
+#: Every constraint walk, and each again starting from and stopping into quiet standing (``+standing``; with
+#: at least the steps its speed ramps need, ``walker.gait.min_steps``).
+STANDING = "+standing"
+WALKS = {**CONSTRAINT_WALKS, **{name + STANDING: walk for name, walk in CONSTRAINT_WALKS.items()}}
 USUAL_SPEED = ("straight_175_13", "corners_175_13")
 
 _cache = {}
@@ -27,7 +30,9 @@ def get(name):
     if name not in _cache:
         height, speed, steps, path = WALKS[name]
         model = walker.HumanModel(height)
-        _cache[name] = (model, walker.walk(model, speed, steps, SPS, path=path))
+        ends = "standing" if name.endswith(STANDING) else "steady"
+        steps = max(steps, gait.min_steps(model, speed, path, start=ends, stop=ends))
+        _cache[name] = (model, walker.walk(model, speed, steps, SPS, path=path, start=ends, stop=ends))
     return _cache[name]
 
 
@@ -96,9 +101,9 @@ def test_flat_stance_foot_does_not_slide(name):
 def test_no_branch_flips_joint_rates_and_accelerations_bounded(name):
     """Joint change per frame, across steps and at corners, stays below 13.5 rad/s and the finite-difference
     acceleration below 850 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). Measured (SPS = 40,
-    all joints; ``python bench/gait.py --smoothness``): largest rate 12.9 rad/s (right_turn_150_17; 12.8 at
-    1.8 m/s, 8.6 at 1.3 m/s straight) and largest acceleration 772 rad/s^2 (straight_150_18; 276 at 1.3 m/s
-    straight), all in the knees. The joint values themselves are continuous: differences are taken raw, so
+    all joints; ``python bench/gait.py --smoothness``): largest rate 13.3 rad/s (right_turn_150_17; 12.5 at
+    1.8 m/s, 8.9 at 1.3 m/s straight, at most 12.6 from or into standing) and largest acceleration 766 rad/s^2
+    (speed_change_185+standing; 471 at 1.3 m/s straight), all in the knees. The joint values themselves are continuous: differences are taken raw, so
     a 2 pi wrap would fail."""
     _, m = get(name)
     dt = np.diff(m.times)
@@ -150,7 +155,7 @@ def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name)
     """Norm (Perry & Burnfield): ~5 deg in terminal stance, ~40 at toe off, 60-70 peak in early swing, one
     rise. In straight walking, from heel off (phase 2) to the swing's knee peak the knee never falls more than
     1.5 deg below its running maximum (a knee that bends at the other heel strike, straightens towards toe off
-    and flexes again shows a double hump of several degrees). Measured: 0.0, 0.0, 1.4 deg."""
+    and flexes again shows a double hump of several degrees). Measured: 0.9, 0.0, 0.4 deg."""
     worst, n = _push_off_hump_deg(get(name)[1])
     assert n >= 3
     assert worst <= 1.5
@@ -159,7 +164,7 @@ def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name)
 @pytest.mark.parametrize("name", WALKS)
 def test_no_double_hump_in_push_off_on_any_walk(name):
     """As above on turns and speed changes, where the trailing foot pivots and the stride varies: at most
-    5 deg of fall (measured <= 4.2 deg, curve_160_11)."""
+    5 deg of fall (measured <= 3.7 deg, right_turn_150_17; from standing <= 3.6)."""
     worst, n = _push_off_hump_deg(get(name)[1])
     assert n >= 3
     assert worst <= 5.0
@@ -167,7 +172,7 @@ def test_no_double_hump_in_push_off_on_any_walk(name):
 
 def test_knee_rate_within_human_range_at_usual_speed():
     """Human knees peak at ~6-8 rad/s in walking; the planner's straight walk at 1.3 m/s, 1.75 m stays within
-    9 rad/s in both knees (measured 8.6)."""
+    9 rad/s in both knees (measured 8.9)."""
     _, m = get("straight_175_13")
     dt = np.diff(m.times)
     for side in ("right", "left"):
@@ -239,10 +244,11 @@ def _in_body(m, seg):
     return np.einsum("fji,fj->fi", T[:, :3, :3], m.centers[:, seg] - T[:, :3, 3])
 
 
-@pytest.mark.parametrize("name", WALKS)
+@pytest.mark.parametrize("name", CONSTRAINT_WALKS)
 def test_arms_swing_against_the_legs(name):
     """Section 4.1: each arm moves forward with the opposite leg. The forward position of the right hand in
-    {B} correlates with that of the left foot (and against the right foot)."""
+    {B} correlates with that of the left foot (and against the right foot). Over walks in steady gait (from
+    standing the arms hang still while the feet are side by side: tests/gait/test_transitions.py)."""
     _, m = get(name)
     rh = _in_body(m, walker.SEGMENTS.index("right_hand"))[:, 0]
     lf = _in_body(m, FOOT["left"])[:, 0]

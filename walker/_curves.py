@@ -1,6 +1,7 @@
-"""Curve helpers of the gait planner, one definition each: periodic PCHIP, cubic Hermite pieces, end blends,
-smooth steps and smooth maxima. Batched NumPy: the steps, maxima, blends and Hermite pieces are elementwise
-(arguments broadcast); the PCHIP evaluators and the grid interpolant take their control points as arrays.
+"""Curve helpers of the gait planner, one definition each: periodic PCHIP, cubic Hermite pieces and knot splines,
+end blends, smooth steps, smooth maxima and a bracketed root. Batched NumPy: the steps, maxima, blends and
+Hermite pieces are elementwise (arguments broadcast); the PCHIP evaluators and the grid interpolant take their
+control points as arrays.
 """
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["pchip_periodic", "pchip_rows", "cubic_hermite", "grid_interpolant", "end_blend", "smoothstep",
-           "smootherstep", "smooth_max0", "smooth_max"]
+           "smootherstep", "smooth_max0", "smooth_max", "bracketed_root", "knot_spline"]
 
 
 def pchip_periodic(x, y, t) -> np.ndarray:
@@ -62,6 +63,33 @@ def cubic_hermite(u, y0, m0, y1, m1, h=1.0) -> np.ndarray:
     abscissa whose interval is ``h`` long (d/dx with x = x0 + h u), so the u-slopes are h m."""
     u2, u3 = u * u, u * u * u
     return (2 * u3 - 3 * u2 + 1) * y0 + (u3 - 2 * u2 + u) * h * m0 + (-2 * u3 + 3 * u2) * y1 + (u3 - u2) * h * m1
+
+
+def knot_spline(u, xs, ys, m0, m1) -> np.ndarray:
+    """C1 piecewise cubic through knots (xs, ys) (..., K), xs increasing from 0 to 1, evaluated at u (...):
+    slopes m0 and m1 (per unit u) at the ends, Fritsch-Carlson (PCHIP) slopes at the interior knots (0 at a
+    local extremum, so an interior peak knot is the curve's peak)."""
+    u = np.asarray(u, dtype=np.float64)
+    xs = np.asarray(xs, dtype=np.float64)
+    ys = np.asarray(ys, dtype=np.float64)
+    shape = np.broadcast_shapes(u.shape, xs.shape[:-1], ys.shape[:-1])
+    K = xs.shape[-1]
+    x = np.broadcast_to(xs, shape + (K,))
+    y = np.broadcast_to(ys, shape + (K,))
+    h = np.diff(x, axis=-1)
+    delta = np.diff(y, axis=-1) / h
+    d = np.empty(shape + (K,))
+    d[..., 0] = m0
+    d[..., -1] = m1
+    h0, h1, d0, d1 = h[..., :-1], h[..., 1:], delta[..., :-1], delta[..., 1:]
+    w1, w2 = 2 * h1 + h0, h1 + 2 * h0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d[..., 1:-1] = np.where(d0 * d1 > 0, (w1 + w2) / (w1 / d0 + w2 / d1), 0.0)
+    idx = np.clip(np.sum(x[..., 1:-1] <= u[..., None], axis=-1), 0, K - 2)[..., None]
+    xa, hh = np.take_along_axis(x, idx, -1)[..., 0], np.take_along_axis(h, idx, -1)[..., 0]
+    ya, yb = np.take_along_axis(y, idx, -1)[..., 0], np.take_along_axis(y, idx + 1, -1)[..., 0]
+    da, db = np.take_along_axis(d, idx, -1)[..., 0], np.take_along_axis(d, idx + 1, -1)[..., 0]
+    return cubic_hermite(np.clip((u - xa) / hh, 0.0, 1.0), ya, da, yb, db, hh)
 
 
 def grid_interpolant(x0: float, per_unit: int, values: np.ndarray, periodic: bool):
@@ -123,3 +151,21 @@ def smooth_max0(x, width) -> np.ndarray:
 def smooth_max(a, b, width) -> np.ndarray:
     """C-infinity smooth max(a, b) = (a + b + sqrt((a - b)^2 + width^2)) / 2; above both by at most width / 2."""
     return 0.5 * (a + b + np.sqrt((a - b) ** 2 + width ** 2))
+
+
+def bracketed_root(f, lo, hi, steps: int) -> np.ndarray:
+    """Root of a decreasing residual ``f`` on brackets [lo, hi] (arrays): ``steps`` bisections on the sign of f,
+    then the secant of the last bracket, so the root moves continuously with f (a bisection midpoint would
+    jump by half a bracket where f(lo) crosses 0). Expects f(lo) > 0 >= f(hi); clamped to the bracket."""
+    lo = np.asarray(lo, dtype=np.float64).copy()
+    hi = np.asarray(hi, dtype=np.float64).copy()
+    f_lo, f_hi = f(lo), f(hi)
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        f_mid = f(mid)
+        below = f_mid <= 0.0
+        hi, f_hi = np.where(below, mid, hi), np.where(below, f_mid, f_hi)
+        lo, f_lo = np.where(below, lo, mid), np.where(below, f_lo, f_mid)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.clip(f_lo / (f_lo - f_hi), 0.0, 1.0)
+    return lo + np.where(np.isfinite(w), w, 0.5) * (hi - lo)

@@ -81,7 +81,7 @@ def shoulder_swing(t, rv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return g, back, fwd
 
 
-def hand_targets(arcs: ArmArcs, R6_rest: np.ndarray, t, rv) -> np.ndarray:
+def hand_targets(arcs: ArmArcs, R6_rest: np.ndarray, t, rv, amplitude=1.0) -> np.ndarray:
     """Poses of the right arm's tool frame 6 in {A} along the two arcs, (..., 4, 4).
 
     Parameters
@@ -90,6 +90,7 @@ def hand_targets(arcs: ArmArcs, R6_rest: np.ndarray, t, rv) -> np.ndarray:
     R6_rest : (3, 3) orientation of frame 6 in {A} with the arm hanging (the standing pose); the hand is
         turned from it about y0 by the hand's angle, so it stays in line with the swing.
     t, rv : normalised cycle time (0 = same-side heel strike) and normalised speed, broadcast together.
+    amplitude : 0-1, broadcast with t: scales the swing g (0: the arm hangs as in standing).
 
     Notes
     -----
@@ -99,6 +100,7 @@ def hand_targets(arcs: ArmArcs, R6_rest: np.ndarray, t, rv) -> np.ndarray:
     orientation angle follows back * g behind and back * g + (fwd - back) g^2 in front (C1 at g = 0).
     """
     g, back, fwd = shoulder_swing(t, rv)
+    g = g * amplitude
     k = back * arcs.R1 / arcs.R2
     behind = g < 0
     angle = np.where(behind, back * g, k * g + np.maximum(fwd - k, 0.0) * g * g)

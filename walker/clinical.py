@@ -30,7 +30,6 @@ import numpy as np
 from ._geometry import rot_y
 from .bvh import euler_from_matrices
 from .files import write_atomic
-from .skeleton import SEGMENTS
 
 __all__ = ["ANGLES", "PANELS", "STANDING_PELVIC_TILT_DEG", "NORMS", "STEP_WIDTH_NORM_M", "ClinicalAngles",
            "GaitEvents", "CycleStats", "Feature", "FeatureValue", "angles", "events", "cycles", "features",
@@ -139,12 +138,14 @@ class GaitEvents:
 
 
 def events(motion) -> GaitEvents:
-    """Heel strikes (the frames where a foot's phase label turns to heel strike, and frame 0 if it starts
-    there) and toe offs (where it turns to swing) of both feet, from ``motion.phase`` (``walker.PHASES``)."""
+    """Heel strikes (initial contacts: the frames where a foot's phase label turns from swing to stance, and
+    frame 0 if it starts at heel strike) and toe offs (where it turns to swing) of both feet, from
+    ``motion.phase`` (``walker.PHASES``; a foot set down flat at the end of a walk into standing lands on its
+    whole sole, label foot flat)."""
     hs, to = {}, {}
     for side in ("right", "left"):
         p = np.asarray(motion.phase[side])
-        starts = np.flatnonzero((p[1:] == 0) & (p[:-1] != 0)) + 1
+        starts = np.flatnonzero((p[1:] < 3) & (p[:-1] == 3)) + 1
         hs[side] = np.concatenate([[0], starts]) if len(p) and p[0] == 0 else starts
         to[side] = np.flatnonzero((p[1:] == 3) & (p[:-1] != 3)) + 1
     return GaitEvents(MappingProxyType(hs), MappingProxyType(to))

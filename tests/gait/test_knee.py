@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from walker.gait.knee import (KNEE_MIN_FLEXION_RAD, KNEE_TOE_OFF_RAD, LOADING_END, PUSH_OFF_SMOOTH_RAD,
-                              push_off_knee, stance_knee)
+from walker.gait.knee import (KNEE_MIN_FLEXION_RAD, KNEE_TOE_OFF_RAD, LOADING_END, PUSH_OFF_CONCAVE_RV,
+                              PUSH_OFF_KNEE_POWER, PUSH_OFF_SMOOTH_RAD, push_off_knee, stance_knee)
 
 
 def test_loading_response_bump():
@@ -19,13 +19,24 @@ def test_loading_response_bump():
 
 
 def test_push_off_target_rises_monotonically_to_toe_off():
+    """Nearly straight in terminal stance, flexing fast into pre-swing (adults: ~5-10 deg until heel rise is
+    well under way, ~40 at toe off; Perry & Burnfield 2010): a convex rise from heel off, steepest at toe off;
+    concave (flexing early, flat at toe off) for the reach cap and above PUSH_OFF_CONCAVE_RV."""
     t_ho, t_to = 0.35, 0.62
     t = np.linspace(0.0, 0.9, 901)
-    k = push_off_knee(t, t_ho, t_to)
-    assert np.all(np.diff(k) >= 0)
-    np.testing.assert_allclose(k[t <= t_ho], KNEE_MIN_FLEXION_RAD - 2 * PUSH_OFF_SMOOTH_RAD)
-    assert push_off_knee(t_to, t_ho, t_to) == pytest.approx(KNEE_TOE_OFF_RAD)
-    np.testing.assert_allclose(k[t >= t_to], KNEE_TOE_OFF_RAD)
+    for rv, concave in ((1.3, False), (1.3, True), (PUSH_OFF_CONCAVE_RV[1], False)):
+        k = push_off_knee(t, t_ho, t_to, rv, concave=concave)
+        assert np.all(np.diff(k) >= 0)
+        np.testing.assert_allclose(k[t <= t_ho], KNEE_MIN_FLEXION_RAD - 2 * PUSH_OFF_SMOOTH_RAD)
+        assert push_off_knee(t_to, t_ho, t_to, rv, concave=concave) == pytest.approx(KNEE_TOE_OFF_RAD)
+        np.testing.assert_allclose(k[t >= t_to], KNEE_TOE_OFF_RAD)
+        slope = np.gradient(k, t)
+        early, late = slope[np.searchsorted(t, t_ho) + 2], slope[np.searchsorted(t, t_to) - 2]
+        if concave or rv >= PUSH_OFF_CONCAVE_RV[1]:
+            assert late < 0.1 * early
+        else:
+            assert early < 0.1 * late
+            u = (0.5 - t_ho) / (t_to - t_ho)  # at t = 0.5 the rise is u ** PUSH_OFF_KNEE_POWER of the way
+            assert push_off_knee(0.5, t_ho, t_to) == pytest.approx(
+                k[0] + (KNEE_TOE_OFF_RAD - k[0]) * u ** PUSH_OFF_KNEE_POWER)
     assert 30.0 <= np.rad2deg(KNEE_TOE_OFF_RAD) <= 45.0  # norm ~40 deg at toe off
-    slope = np.gradient(k, t)
-    assert slope[np.searchsorted(t, t_to) - 2] < 0.1 * slope[np.searchsorted(t, t_ho) + 2]  # concave rise

@@ -6,7 +6,8 @@ import pytest
 import walker
 from walker._geometry import rot_x, rot_y, rot_z
 from walker.gait.boulic import pelvis_rotation, pelvis_translation, thorax_torsion
-from walker.gait.pelvis import PelvisPlan, head_joints
+from walker.gait.pelvis import (PELVIC_CAP_SMOOTH_DEG, PELVIC_LIST_MAX_DEG, PELVIC_TORSION_MAX_DEG, PelvisPlan,
+                                head_joints, pelvic_rotations)
 from walker.gait.progression import Progression
 from walker.testing import CONSTRAINT_WALKS
 
@@ -32,7 +33,7 @@ def test_body_frame_and_joints_are_boulics_laws():
     phi = np.linspace(-0.3, 2.1, 97)
     T, q, psi = PelvisPlan(prog).body(phi)
     t, rv = np.mod(phi, 1.0), prog.rv_at_phi(phi)
-    rot, tr = pelvis_rotation(t, rv), pelvis_translation(t, rv)
+    rot, tr = pelvic_rotations(t, rv), pelvis_translation(t, rv)
     np.testing.assert_array_equal(q[:, 0], rot[:, 0])                        # waist yaw = pelvic torsion
     np.testing.assert_array_equal(q[:, 1], rot[:, 1])                        # waist pitch = forward tilt
     np.testing.assert_allclose(q[:, 2], thorax_torsion(t, rv) - rot[:, 0])  # the thorax counter-rotates
@@ -41,6 +42,22 @@ def test_body_frame_and_joints_are_boulics_laws():
     np.testing.assert_array_equal(T[:, 2, 3], 0.0)  # a level plan
     T2, _, _ = PelvisPlan(prog, height=lambda p: 0.9 + 0.01 * p).body(phi)
     np.testing.assert_allclose(T2[:, 2, 3], 0.9 + 0.01 * phi)
+
+
+def test_pelvic_rotations_are_boulics_below_the_adult_amplitudes():
+    """Boulic's torsion (4 rv deg) and list (peak 3.32 rv deg) as they are up to about the norm's 4-5 deg, capped
+    there (C1) above; the tilt untouched."""
+    t = np.linspace(0.0, 1.0, 401)
+    for rv in (0.0, 0.6, 1.0, 1.4, 2.3):
+        capped, boulic = np.rad2deg(pelvic_rotations(t, rv)), np.rad2deg(pelvis_rotation(t, rv))
+        np.testing.assert_array_equal(capped[:, 1], boulic[:, 1])
+        for axis, law, cap in ((0, 4.0, PELVIC_TORSION_MAX_DEG), (2, 3.32, PELVIC_LIST_MAX_DEG)):
+            amp = np.abs(capped[:, axis]).max()
+            assert amp <= cap + 1e-9
+            if law * rv <= cap - PELVIC_CAP_SMOOTH_DEG:
+                np.testing.assert_allclose(capped[:, axis], boulic[:, axis], atol=1e-12)
+            if law * rv >= cap + PELVIC_CAP_SMOOTH_DEG:
+                assert amp == pytest.approx(cap, rel=1e-9)
 
 
 @pytest.mark.parametrize("name", ["straight_175_13", "straight_150_18", "corners_175_13", "speed_change_185"])

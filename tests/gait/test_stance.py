@@ -7,9 +7,9 @@ import walker
 from walker._geometry import lowest_point_z
 from walker.dh import wrap_angle
 from walker.gait.footprints import T_FOOT_FLAT
-from walker.gait.knee import push_off_knee
+from walker.gait.knee import PUSH_OFF_SMOOTH_RAD, push_off_knee
 from walker.gait.plan import GaitPlan
-from walker.gait.stance import PUSH_OFF_DORSIFLEXION_MAX_RAD, heel_down_pose
+from walker.gait.stance import PUSH_OFF_DORSIFLEXION_MAX_RAD, PUSH_OFF_PITCH_MAX_RAD, heel_down_pose
 from walker.testing import CONSTRAINT_WALKS
 
 STRAIGHT = [name for name, w in CONSTRAINT_WALKS.items() if w[3] is None]
@@ -42,7 +42,9 @@ def test_heel_down_pose_rolls_from_toe_up_to_flat(plan):
 
 def test_push_off_knee_reaches_its_target(plan):
     """Where the heel is up, the leg's knee (from the hip-ankle distance) is at least the push-off target:
-    the heel rises so the trailing knee follows its smooth rise instead of a fixed pitch profile."""
+    the heel rises so the trailing knee follows its smooth rise instead of a fixed pitch profile; except where
+    the foot nears its largest pitch, whose C1 soft limit (within PUSH_OFF_SMOOTH_RAD) leaves the knee short
+    by less than 1 deg."""
     st = plan.feet["right"].stance
     _, t_to, t_ho, _ = st.footprints.timing(1.0)
     t = np.linspace(t_ho, t_to, 80)
@@ -51,7 +53,11 @@ def test_push_off_knee_reaches_its_target(plan):
     T_B, q_b, _ = st.pelvis.body(1.0 + t)
     d = np.linalg.norm(st.foot_roll.ankle_of(T) - st.reach.hip(st.model, "right", T_B, q_b), axis=-1)
     knee = st.reach.knee(d)
-    assert np.all(knee[up] >= push_off_knee(t[up], t_ho, t_to) - 1e-3)
+    target = push_off_knee(t, t_ho, t_to)
+    free = st.foot_roll.pitch_of(T) < PUSH_OFF_PITCH_MAX_RAD - PUSH_OFF_SMOOTH_RAD
+    assert free[up].sum() > 40
+    assert np.all(knee[up & free] >= target[up & free] - 1e-3)
+    assert np.all(knee[up] >= target[up] - np.deg2rad(1.0))
     np.testing.assert_allclose(_foot_lowest_z(plan, T), 0.0, atol=1e-6)             # on the toe, on the floor
 
 

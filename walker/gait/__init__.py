@@ -6,15 +6,19 @@ concept per module, imports in this order only:
 - ``boulic`` -- Boulic, Magnenat-Thalmann & Thalmann (1990): cycle length and duration, stance and double
   support from the normalised speed; the pelvis' translations and rotations, the thorax torsion and the
   sagittal joint curves over the normalised cycle time.
+- ``transitions`` -- starting from and stopping into quiet standing: the speed envelope, the low-speed
+  amplitude of the swinging motions.
 - ``progression`` -- gait phase <-> arc length <-> time along the path (exactly linear at one speed).
-- ``pelvis`` -- the body frame {B}, the body joints (waist yaw and pitch, back yaw) and the head joints.
-- ``knee`` -- the stance legs' knee targets (loading response, push-off), from adult norms.
+- ``pelvis`` -- the body frame {B}, the body joints (waist yaw and pitch, back yaw) and the head joints;
+  Boulic's pelvic torsion and list capped at the adult amplitudes.
+- ``knee`` -- the stance legs' knee targets (loading response, convex push-off), from adult norms.
 - ``foot_roll`` -- the foot ellipsoid rolling without slip; the push-off pivot on curves.
-- ``footprints`` -- where each foot is put down, and each stance's timing.
+- ``footprints`` -- where each foot is put down (at the step width, toeing out), and each stance's timing.
 - ``leg_reach`` -- thigh and shank as a two-link chain: reach, knee angle, highest hip.
 - ``stance`` -- the stance foot: heel strike roll, foot flat, push-off heel rise (solved from the knee).
 - ``pelvis_height`` -- the height of {B} planned from the stance legs (not Boulic's vertical law).
-- ``swing`` -- the swing foot from Boulic's curves, joined to the stance poses, with toe clearance.
+- ``swing`` -- the swing foot from the norms' thigh, knee and ankle curves, joined to the stance poses, with
+  toe clearance.
 - ``feet`` -- the per-frame foot track and its four leg phases (``PHASES``).
 - ``plan`` -- all of the above for one walk, built in that order.
 - ``limbs`` -- the four limbs by ``ik_nearest``: legs on the feet, arms on Figure 10's arcs.
@@ -52,10 +56,10 @@ from .boulic import (RV_RANGE, CycleLaws, cycle_laws, pelvis_rotation, pelvis_tr
                      speed_range, thorax_torsion)
 from .feet import PHASES
 from .knee import KNEE_MIN_FLEXION_RAD, push_off_knee, stance_knee
-from .walk import walk
+from .walk import min_steps, walk
 
 __all__ = [
     "PHASES", "RV_RANGE", "KNEE_MIN_FLEXION_RAD", "CycleLaws", "speed_range", "cycle_laws", "pelvis_translation",
     "pelvis_rotation", "thorax_torsion", "sagittal_angles", "pchip_periodic", "stance_knee", "push_off_knee",
-    "walk",
+    "walk", "min_steps",
 ]

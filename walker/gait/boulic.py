@@ -78,13 +78,16 @@ class CycleLaws:
 
 
 def cycle_laws(rv) -> CycleLaws:
-    """Boulic's spatio-temporal laws for normalised speed rv = v / Ht (1/s), vectorised (``CycleLaws``)."""
+    """Boulic's spatio-temporal laws for normalised speed rv = v / Ht (1/s), vectorised (``CycleLaws``). At rest
+    (rv = 0) their limits: no stride, endless cycles, stance fraction 0.752."""
     rv = np.asarray(rv, dtype=np.float64)
     rel = 1.346 * np.sqrt(rv)
-    dc = rel / rv
+    with np.errstate(divide="ignore"):
+        dc = 1.346 / np.sqrt(rv)  # RLc / rv
     ds = 0.752 * dc - 0.143
+    fraction = 0.752 - 0.143 / dc
     return CycleLaws(rel_stride=rel, cycle_s=dc, stance_s=ds, swing_s=0.248 * dc + 0.143,
-                     stance_fraction=ds / dc, double_support_fraction=2.0 * (ds / dc - 0.5))
+                     stance_fraction=fraction, double_support_fraction=2.0 * (fraction - 0.5))
 
 
 def pelvis_translation(t, rv) -> np.ndarray:

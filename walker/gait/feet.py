@@ -2,7 +2,8 @@
 
 A foot's local phase is phi (right foot) or phi - 1/2 (left foot) of the global phase; its stance index
 k = floor(local phase) and normalised time t = local phase - k. Phases (labels 0..3, ``PHASES``): heel
-strike until foot flat, foot flat, push-off while the heel is up (until toe off), swing.
+strike until foot flat (none for a foot set down flat, at rest), foot flat, push-off while the heel is up
+(until toe off), swing.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class FootTrack:
         t = local - k
         t_toe_off = self.stance.footprints.timing(k)[1]
         T_st, push = self.stance.solve(k, np.minimum(t, t_toe_off))
-        label = np.where(t < T_FOOT_FLAT, 0, np.where(t >= t_toe_off, 3, np.where(push, 2, 1)))
+        rolling = self.stance.footprints.timing(k)[3] > 0.0  # a foot set down flat (at rest) has no heel strike
+        label = np.where((t < T_FOOT_FLAT) & rolling, 0, np.where(t >= t_toe_off, 3, np.where(push, 2, 1)))
         T = np.where((label < 3)[..., None, None], T_st, self.swing.pose(k, np.maximum(t, t_toe_off)))
         return T, label, label < 3

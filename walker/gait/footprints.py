@@ -3,9 +3,9 @@
 Stance k of a foot starts at its k-th heel strike: global phase phi = k (right foot) or k + 1/2 (left foot).
 For every stance the plan fixes, once: Boulic's speed of that cycle, its toe-off time (Boulic's Ds / Dc),
 the time the push-off knee starts to rise (heel off), the toe-up pitch of the foot at heel strike, and the
-footprint: the floor point under the flat foot ellipsoid and its heading. Footprints lie half the hip width
-to the side of the path's centre line (the feet under the hip joint centres), where the flat foot's ankle
-is under the hip's mean track at t = ``t_over_ankle(rv)`` of the stance.
+footprint: the floor point under the flat foot ellipsoid and its heading. The ankles are ``STEP_WIDTH_PER_M``
+of stature apart across the path's centre line, and each foot toes out by ``TOE_OUT_RAD``; the flat foot's
+ankle is under the hip's mean track at t = ``t_over_ankle(rv)`` of the stance.
 
 Times are normalised cycle times of the foot (t = 0 at its heel strike); metres, radians.
 """
@@ -21,8 +21,10 @@ import numpy as np
 from .boulic import cycle_laws, sagittal_angles
 from .foot_roll import FootRoll
 from .progression import Progression
+from .transitions import low_speed_amplitude
 
-__all__ = ["Footprints", "t_over_ankle", "PHASE_OFFSET", "T_FOOT_FLAT", "HEEL_STRIKE_PITCH_MAX_RAD"]
+__all__ = ["Footprints", "t_over_ankle", "PHASE_OFFSET", "T_FOOT_FLAT", "HEEL_STRIKE_PITCH_MAX_RAD", "STEP_WIDTH_PER_M",
+           "TOE_OUT_RAD"]
 
 #: Global phase of each foot's heel strike within a cycle: the left foot half a cycle after the right.
 PHASE_OFFSET: Mapping[str, float] = MappingProxyType({"right": 0.0, "left": 0.5})
@@ -45,8 +47,18 @@ HEEL_OFF_LEAD = 0.17
 #: Least time the foot stays flat between foot flat and heel off (normalised cycle time).
 MIN_FLAT_FOOT_T = 0.1
 
+#: Distance between the two feet's ankle centres across the walking direction, per metre of stature: heel
+#: centres 0.08-0.10 m apart with the toe-out below (adult step width 0.07-0.12 m, Perry & Burnfield 2010).
+STEP_WIDTH_PER_M = 0.06
+
+#: Toe-out of each foot from the walking direction (adult foot progression -5 to -10 deg through stance).
+TOE_OUT_RAD = np.deg2rad(7.0)
+
+#: A stance down at a standing hold keeps its heel down this long after it (normalised cycle time).
+HOLD_HEEL_MARGIN = 0.02
+
 #: Largest toe-up foot pitch at heel strike (clinical foot-floor angles at initial contact are 15-25 deg).
-HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(15.0)
+HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(16.0)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -63,6 +75,32 @@ def t_over_ankle(rv) -> np.ndarray:
     return T_OVER_ANKLE + T_OVER_ANKLE_SLOPE * np.clip(rv - T_OVER_ANKLE_RV, 0.0, None)
 
 
+def _transition_footprints(progression: Progression, phi_hs, rv, t_over, t_toe_off) -> np.ndarray:
+    """Arc length (metres) of the footprints of a walk from or into standing, for heel strikes at phi_hs of
+    stances of speed rv (their t_over_ankle t_over, toe off t_toe_off).
+
+    The steady place is t_over ahead of the hip at heel strike at the path's speed. Speeding up from
+    standing, a foot goes no further than the speed at its heel strike carries the hip by t_over, nor than
+    leaves its stance's distance behind the hip at toe off (so the first step is short and the trailing leg
+    not cramped), and never behind the hip at heel strike (so the feet start side by side). Slowing down
+    into standing, no foot goes beyond where the walk comes to rest (so they end side by side).
+    """
+    env, ht = progression.envelope, progression.leg_height_m
+    s_hs = progression.s_of_phi(phi_hs)
+    stride_ss = cycle_laws(progression.path.speed_at(s_hs, progression.speed_m_s) / ht).rel_stride * ht
+    # half way between the steady place and t_over ahead of where the hip actually is then (slowing down,
+    # the first is too far for the trailing leg at the next heel strike, the second too near for the landing)
+    s = 0.5 * (s_hs + stride_ss * t_over + progression.s_of_phi(phi_hs + t_over))
+    if env.start:
+        stride_hs = cycle_laws(progression.rv_at_phi(phi_hs)).rel_stride * ht
+        behind = progression.s_of_phi(phi_hs + t_toe_off) - cycle_laws(rv).rel_stride * ht * (t_toe_off - t_over)
+        early = np.maximum(s_hs, np.minimum(s_hs + stride_hs * t_over, behind))
+        s = np.where(phi_hs < env.start_ramp_end, early, s)
+    if env.stop:
+        s = np.minimum(s, progression.s_of_phi(env.phi_end + 1.0))
+    return s
+
+
 @dataclass(frozen=True, eq=False)
 class Footprints:
     """The stances ``first_cycle`` .. ``first_cycle + K - 1`` of one foot; build with :meth:`plan`.
@@ -75,11 +113,15 @@ class Footprints:
     t_toe_off : (K,) toe-off time, Boulic's Ds / Dc at that speed.
     t_heel_off : (K,) time at which the push-off knee target starts to rise: the hip ``HEEL_OFF_LEAD`` Ht
         ahead of the flat foot's ankle, at least ``MIN_FLAT_FOOT_T`` after foot flat, at most 1 - toe off (so
-        the knee's rise to toe off lasts at least the cycle's double support, 2 t_toe_off - 1).
+        the knee's rise to toe off lasts at least the cycle's double support, 2 t_toe_off - 1); later where a
+        standing hold needs the heel down.
     heel_strike_toe_up_rad : (K,) toe-up pitch of the foot at heel strike: Boulic's hip - knee + ankle angle at
-        t = 0, at most ``HEEL_STRIKE_PITCH_MAX_RAD``.
+        t = 0, at most ``HEEL_STRIKE_PITCH_MAX_RAD``, faded by ``low_speed_amplitude`` at the heel strike's
+        speed (0 for a foot set down at rest).
     contact_m : (K, 3) floor point under the flat foot ellipsoid, {W} metres.
-    heading : (K,) the footprint's heading, radians from Wx.
+    heading : (K,) the footprint's heading (the foot's long axis, toes out), radians from Wx.
+    toe_out_yaw_rad : the foot's heading less the walking direction: -TOE_OUT_RAD for the right foot, +TOE_OUT_RAD
+        for the left (both turned outwards).
     """
 
     side: str
@@ -90,11 +132,14 @@ class Footprints:
     heel_strike_toe_up_rad: np.ndarray
     contact_m: np.ndarray
     heading: np.ndarray
+    toe_out_yaw_rad: float = 0.0
 
     @classmethod
     def plan(cls, side: str, progression: Progression, step_width_m: float, foot_roll: FootRoll,
-             cycles: range) -> "Footprints":
-        """The stances ``cycles`` of foot ``side``, ``step_width_m`` apart from the other foot's."""
+             cycles: range, toe_out_rad: float = TOE_OUT_RAD, holds: tuple[float, ...] = ()) -> "Footprints":
+        """The stances ``cycles`` of foot ``side``, its ankle ``step_width_m`` from the other foot's across
+        the walking direction, toeing out by ``toe_out_rad``. At the phases ``holds`` the figure stands still
+        (``transitions``): a stance spanning one keeps its heel down until HOLD_HEEL_MARGIN after it."""
         off = PHASE_OFFSET[side]
         k = np.asarray(cycles, dtype=np.float64)
         rv = progression.rv_at_phi(k + off + 0.5)  # the cycle's speed at its middle
@@ -102,18 +147,28 @@ class Footprints:
         t_toe_off = laws.stance_fraction
         ang = sagittal_angles(0.0, rv, t_toe_off)
         pitch = np.minimum(ang[..., 0] - ang[..., 1] + ang[..., 2], HEEL_STRIKE_PITCH_MAX_RAD)
-        t_heel_off = np.clip(t_over_ankle(rv) + HEEL_OFF_LEAD / laws.rel_stride, T_FOOT_FLAT + MIN_FLAT_FOOT_T,
-                       1.0 - t_toe_off)
-        xy, psi = progression.path.pose_at(progression.s_of_phi(k + off + t_over_ankle(rv)))
+        pitch = pitch * low_speed_amplitude(progression.rv_at_phi(k + off))  # a foot set down at rest is flat
+        with np.errstate(divide="ignore"):
+            lead = HEEL_OFF_LEAD / laws.rel_stride
+        t_heel_off = np.clip(t_over_ankle(rv) + lead, T_FOOT_FLAT + MIN_FLAT_FOOT_T, 1.0 - t_toe_off)
+        for h in holds:
+            spans = (k + off <= h) & (h < k + off + 1.0)
+            t_heel_off = np.where(spans, np.maximum(t_heel_off, h - (k + off) + HOLD_HEEL_MARGIN), t_heel_off)
+        if progression.envelope is None:
+            s = progression.s_of_phi(k + off + t_over_ankle(rv))
+        else:
+            s = _transition_footprints(progression, k + off, rv, t_over_ankle(rv), t_toe_off)
+        xy, psi = progression.path.pose_at(s)
         left = np.stack([-np.sin(psi), np.cos(psi)], -1)
         sgn = -1.0 if side == "right" else 1.0
         ankle = xy + sgn * step_width_m / 2 * left
         back = foot_roll.ankle_m[0] - foot_roll.centre_m[0]  # the ankle relative to the ellipsoid centre
         contact = np.zeros(np.shape(psi) + (3,))
-        contact[..., :2] = ankle - back * np.stack([np.cos(psi), np.sin(psi)], -1)
+        yaw = psi + sgn * toe_out_rad
+        contact[..., :2] = ankle - back * np.stack([np.cos(yaw), np.sin(yaw)], -1)
         return cls(side=side, first_cycle=int(cycles[0]), rv=_frozen(rv), t_toe_off=_frozen(t_toe_off),
                    t_heel_off=_frozen(t_heel_off), heel_strike_toe_up_rad=_frozen(pitch), contact_m=_frozen(contact),
-                   heading=_frozen(psi))
+                   heading=_frozen(yaw), toe_out_yaw_rad=float(sgn * toe_out_rad))
 
     def _index(self, k) -> np.ndarray:
         i = np.asarray(k, dtype=np.float64).astype(np.int64) - self.first_cycle

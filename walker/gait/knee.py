@@ -3,7 +3,8 @@
 Not Boulic's knee curve (whose stance knee stays at 3 deg through loading response in regime b) but the
 shape of adult norms (Perry & Burnfield, *Gait Analysis*, 2nd ed. 2010, ch. 4; Winter, *Biomechanics and
 Motor Control of Human Movement*, 4th ed. 2009, ch. 2): 0-5 deg at initial contact, a loading-response peak
-of 15-20 deg at 12-15 % of the cycle, about 5 deg again in terminal stance, about 40 deg at toe off.
+of 15-20 deg at 12-15 % of the cycle, about 5 deg again in terminal stance (nearly straight until heel rise
+is well under way), about 40 deg at toe off.
 t is the normalised cycle time of the leg (0 at its heel strike), rv Boulic's normalised speed (1/s);
 angles in radians, flexion positive.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._curves import smoothstep
 from .boulic import REGIME_C_RV
 
 __all__ = ["KNEE_MIN_FLEXION_RAD", "LOADING_END", "KNEE_TOE_OFF_RAD", "PUSH_OFF_SMOOTH_RAD", "stance_knee",
@@ -31,10 +33,11 @@ LOADING_END = 0.3
 #: that the trailing knee dips during push-off and peaks at 15.7 rad/s (1.5 m walker, 1.7 m/s turn).
 LOADING_KNEE_GROWTH_RAD = np.deg2rad(40.0)
 
-#: Trailing (push-off) knee at toe off (norm ~40 deg), reached by a concave rise of order
-#: PUSH_OFF_KNEE_POWER from the heel-off time.
+#: Trailing (push-off) knee at toe off (norm ~40 deg), reached by a convex rise of order
+#: PUSH_OFF_KNEE_POWER from the heel-off time; concave above the normalised speeds PUSH_OFF_CONCAVE_RV (1/s).
 KNEE_TOE_OFF_RAD = np.deg2rad(36.0)
 PUSH_OFF_KNEE_POWER = 2.0
+PUSH_OFF_CONCAVE_RV = (1.9, 2.3)
 
 #: Width of the smooth maximum between the flat foot's knee and the push-off target: the heel rises where the
 #: target comes within this of the flat foot's knee. Before heel off the target is 2 widths below
@@ -42,30 +45,38 @@ PUSH_OFF_KNEE_POWER = 2.0
 PUSH_OFF_SMOOTH_RAD = np.deg2rad(2.0)
 
 
-def stance_knee(t, rv=1.3) -> np.ndarray:
+def stance_knee(t, rv=1.3, amplitude=1.0) -> np.ndarray:
     """Knee flexion (radians) of the leading stance leg, from which the height of {B} is planned.
 
-    KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump (LOADING_KNEE_RAD + u_c
+    KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump amplitude (LOADING_KNEE_RAD + u_c
     LOADING_KNEE_GROWTH_RAD) sin^2(pi t / LOADING_END), u_c = (rv - 1.3) / 1.7 clipped at 0 (40 u_c deg: see
     LOADING_KNEE_GROWTH_RAD), then the minimum again. C1 in t; t normalised cycle time, rv normalised speed
-    (1/s).
+    (1/s); ``amplitude`` (0-1) fades the bump near rest (``transitions.low_speed_amplitude``).
     """
     t = np.asarray(t, dtype=np.float64)
     u_c = np.clip((np.asarray(rv, dtype=np.float64) - REGIME_C_RV[0]) / REGIME_C_RV[1], 0.0, None)
     load = np.where((t > 0.0) & (t < LOADING_END), np.sin(np.pi * t / LOADING_END) ** 2, 0.0)
-    return KNEE_MIN_FLEXION_RAD + (LOADING_KNEE_RAD + LOADING_KNEE_GROWTH_RAD * u_c) * load
+    return KNEE_MIN_FLEXION_RAD + amplitude * (LOADING_KNEE_RAD + LOADING_KNEE_GROWTH_RAD * u_c) * load
 
 
-def push_off_knee(t, t_heel_off, t_toe_off) -> np.ndarray:
+def push_off_knee(t, t_heel_off, t_toe_off, rv=1.3, *, concave: bool = False) -> np.ndarray:
     """Knee flexion target (radians) of the trailing stance leg.
 
-    2 PUSH_OFF_SMOOTH_RAD below KNEE_MIN_FLEXION_RAD until ``t_heel_off``, then a concave rise
-    1 - (1 - u)^PUSH_OFF_KNEE_POWER, u = (t - t_heel_off) / (t_toe_off - t_heel_off), to KNEE_TOE_OFF_RAD at
+    2 PUSH_OFF_SMOOTH_RAD below KNEE_MIN_FLEXION_RAD until ``t_heel_off``, then a rise to KNEE_TOE_OFF_RAD at
     ``t_toe_off``, held after: a monotone rise into the swing's flexion. Where it exceeds the knee of the flat
-    foot, the heel rises so that the knee follows it. t, t_heel_off, t_toe_off: normalised cycle time.
+    foot, the heel rises so that the knee follows it. The rise in u = (t - t_heel_off) / (t_toe_off -
+    t_heel_off) is convex, u^PUSH_OFF_KNEE_POWER (the knee nearly straight in terminal stance, flexing fast
+    into pre-swing, as in adults); on long strides (normalised speed rv over PUSH_OFF_CONCAVE_RV, 1/s) it
+    blends by a smoothstep into the concave 1 - (1 - u)^2, which flexes the knee earlier and so keeps the
+    body low enough for the next heel strike; ``concave`` gives the concave rise at every speed (the
+    trailing leg's reach cap of ``pelvis_height``, flat at toe off). t, t_heel_off, t_toe_off: normalised
+    cycle time.
     """
     t = np.asarray(t, dtype=np.float64)
     k0 = KNEE_MIN_FLEXION_RAD - 2.0 * PUSH_OFF_SMOOTH_RAD
     u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, None)
     u = np.minimum(u, 1.0)
-    return k0 + (KNEE_TOE_OFF_RAD - k0) * (1.0 - (1.0 - u) ** PUSH_OFF_KNEE_POWER)
+    w = 1.0 if concave else smoothstep((np.asarray(rv, dtype=np.float64) - PUSH_OFF_CONCAVE_RV[0])
+                                       / (PUSH_OFF_CONCAVE_RV[1] - PUSH_OFF_CONCAVE_RV[0]))
+    shape = (1.0 - w) * u ** PUSH_OFF_KNEE_POWER + w * (1.0 - (1.0 - u) ** 2)
+    return k0 + (KNEE_TOE_OFF_RAD - k0) * shape

@@ -17,6 +17,7 @@ from .._geometry import inverse, mirror_frame
 from ..arms import ArmArcs, arm_arcs, hand_targets
 from .footprints import PHASE_OFFSET
 from .pelvis import head_joints
+from .transitions import low_speed_amplitude
 
 __all__ = ["solve_chain", "leg_targets", "ArmSwing", "SolvedFrames", "solve_direct"]
 
@@ -60,10 +61,11 @@ class ArmSwing:
     def targets(self, side: str, phi, rv) -> np.ndarray:
         """Tool poses (..., 4, 4) of arm ``side`` in its base {A} at global phases phi (...) and normalised
         speeds rv: the right arm swings with its own leg's cycle, the left one is its mirror image half a
-        cycle later."""
+        cycle later. The swing fades to the hanging arm at rest (``transitions.low_speed_amplitude``)."""
+        a = low_speed_amplitude(rv)
         if side == "right":
-            return hand_targets(self.arcs, self.R6_rest, phi, rv)
-        return mirror_frame(hand_targets(self.arcs, self.R6_rest, phi - PHASE_OFFSET[side], rv))
+            return hand_targets(self.arcs, self.R6_rest, phi, rv, a)
+        return mirror_frame(hand_targets(self.arcs, self.R6_rest, phi - PHASE_OFFSET[side], rv, a))
 
 
 @dataclass(frozen=True, eq=False)

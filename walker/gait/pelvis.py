@@ -1,7 +1,8 @@
 """The body frame {B} and the body and head joints over the gait phase (Sections 3.1, 4.2).
 
 {B} follows the path's centre line and heading, displaced by Boulic's lateral and fore/aft oscillations
-(``boulic.pelvis_translation``); the pelvic list is a roll of {B}. The three body joints (Section 3.1) are
+(``boulic.pelvis_translation``); the pelvic list is a roll of {B}. Boulic's torsion and list
+amplitudes are capped at the adult norms (``pelvic_rotations``). The three body joints (Section 3.1) are
 waist yaw = pelvic torsion, waist pitch = the trunk's forward tilt, and back yaw = thorax torsion - pelvic
 torsion (the thorax counter-rotates). The head cancels the trunk's rotations and looks along the path.
 The height of {B} is not Boulic's vertical law but is planned from the stance legs
@@ -16,11 +17,36 @@ from typing import Callable
 
 import numpy as np
 
+from .._curves import smooth_max0
 from .._geometry import pose, rot_x, rot_z
 from .boulic import pelvis_rotation, pelvis_translation, thorax_torsion
 from .progression import Progression
 
-__all__ = ["PelvisPlan", "head_joints"]
+__all__ = ["PelvisPlan", "head_joints", "pelvic_rotations", "PELVIC_TORSION_MAX_DEG", "PELVIC_LIST_MAX_DEG"]
+
+#: Largest pelvic torsion and list amplitudes (degrees; Boulic's 4 rv and 3.32 rv grow past the adult norms of
+#: about 4-5 deg each way at fast walking: Saunders et al. 1953, J Bone Joint Surg 35-A:543; Perry & Burnfield,
+#: *Gait Analysis*, 2nd ed. 2010, ch. 8), reached by a C1 soft minimum of width PELVIC_CAP_SMOOTH_DEG.
+PELVIC_TORSION_MAX_DEG = 5.8
+PELVIC_LIST_MAX_DEG = 4.6
+PELVIC_CAP_SMOOTH_DEG = 1.0
+
+
+def _soft_cap(x, cap):
+    """x below cap - PELVIC_CAP_SMOOTH_DEG, cap above cap + PELVIC_CAP_SMOOTH_DEG, C1 between (degrees)."""
+    return x - smooth_max0(x - cap, PELVIC_CAP_SMOOTH_DEG)
+
+
+def pelvic_rotations(t, rv) -> np.ndarray:
+    """Boulic's pelvis rotations (``boulic.pelvis_rotation``: torsion, tilt, list; radians (..., 3)) with the
+    torsion amplitude 4 rv and the list peak 3.32 rv deg capped at PELVIC_TORSION_MAX_DEG and
+    PELVIC_LIST_MAX_DEG."""
+    rv = np.asarray(rv, dtype=np.float64)
+    rot = pelvis_rotation(t, rv)
+    x_t, x_l = np.maximum(4.0 * rv, 1e-12), np.maximum(3.32 * rv, 1e-12)  # the amplitudes, degrees
+    scale = np.stack(np.broadcast_arrays(_soft_cap(x_t, PELVIC_TORSION_MAX_DEG) / x_t, 1.0 + 0 * rv,
+                                         _soft_cap(x_l, PELVIC_LIST_MAX_DEG) / x_l), -1)
+    return rot * scale
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +71,7 @@ class PelvisPlan:
         rv = prog.rv_at_phi(phi)
         xy, psi = prog.path.pose_at(prog.s_of_phi(phi))
         tr = pelvis_translation(t, rv)
-        rot = pelvis_rotation(t, rv)
+        rot = pelvic_rotations(t, rv)
         fwd = np.stack([np.cos(psi), np.sin(psi)], -1)
         left = np.stack([-np.sin(psi), np.cos(psi)], -1)
         p = np.empty(phi.shape + (3,))

@@ -7,13 +7,14 @@ model's stance knees bent 30-40 deg, so the height is planned from what the legs
 1. until ``LOADING_END`` the leading leg reaches its foot with the knee of ``knee.stance_knee`` (5 deg at
    heel strike, then the loading-response bump): ``land``;
 2. it then blends (smootherstep, by ``HEEL_RISE_START``) into that leg's heel rise with the knee of
-   ``knee.push_off_knee`` and the ankle dorsiflexed by ``HEEL_RISE_DORSIFLEXION_RAD``, which keeps the body up
-   in terminal stance (``heel_rise``; it only ever raises the height);
+   ``knee.push_off_knee`` and the ankle dorsiflexed by ``HEEL_RISE_DORSIFLEXION_RAD`` (a ramp), which keeps
+   the body up in terminal stance (``heel_rise``; it only ever raises the height);
 3. from ``BRIDGE_START`` a cubic Hermite bridge joins it, value and slope, to the next leading leg's heel
    strike with the knee at ``KNEE_MIN_FLEXION_RAD`` (``next``), so the height is C1 across heel strikes and
    the landing knee starts at 5 deg without a jump in rate;
 4. on long strides a soft cap lowers the body in double support where the trailing leg, on its toe at
-   ``CAP_PITCH_RAD``, could not keep its knee target (``cap``).
+   ``CAP_PITCH_RAD``, could not keep the concave form of its knee target (``cap``; concave, so that the cap
+   is flat at toe off and the trailing knee flexes earlier where the stride is long).
 
 The heights are planned on a phase grid of ``HEIGHT_GRID_PER_CYCLE`` samples per cycle and interpolated C1
 (:func:`plan_pelvis_height`); metres, radians, t in normalised cycle time.
@@ -26,7 +27,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from .._curves import grid_interpolant, smooth_max0, smootherstep, smoothstep
+from .._curves import bracketed_root, grid_interpolant, smooth_max0, smootherstep, smoothstep
 from ..body import HumanModel
 from .foot_roll import FootRoll
 from .footprints import PHASE_OFFSET, Footprints
@@ -34,13 +35,16 @@ from .knee import KNEE_MIN_FLEXION_RAD, LOADING_END, push_off_knee, stance_knee
 from .leg_reach import LegReach
 from .pelvis import PelvisPlan
 from .stance import BISECTIONS, PUSH_OFF_PITCH_MAX_RAD, heel_down_pose, push_off_yaw
+from .transitions import low_speed_amplitude
 
 __all__ = ["HeightPlanner", "plan_pelvis_height", "CAP_RV"]
 
 #: Step time by which the loading-response height has blended into the heel-rise construction, and the
-#: ankle dorsiflexion of that construction.
+#: ankle dorsiflexion of that construction: rising by a smoothstep from HEEL_RISE_DORSIFLEXION_RAD[0] at
+#: LOADING_END to [1] at BRIDGE_START, so the shank keeps rolling over the forefoot as the heel rises (adult
+#: dorsiflexion peaks at about 10 deg at 45-50 % of the cycle).
 HEEL_RISE_START = 0.38
-HEEL_RISE_DORSIFLEXION_RAD = np.deg2rad(12.0)
+HEEL_RISE_DORSIFLEXION_RAD = (np.deg2rad(10.0), np.deg2rad(12.5))
 #: Step time from which the cubic Hermite bridge leads into the next heel strike.
 BRIDGE_START = 0.44
 #: The heel-rise construction only raises the height (C1 smooth maximum of this width, metres): where the
@@ -48,7 +52,7 @@ BRIDGE_START = 0.44
 HEEL_RISE_SMOOTH_M = 0.01
 
 #: Double support after a heel strike: where the trailing leg, at the pitch CAP_PITCH_RAD, could keep
-#: its knee target only with the body lower (long strides), the height is lowered towards that cap by a C1
+#: its (concave) knee target only with the body lower (long strides), the height is lowered towards that cap by a C1
 #: soft minimum (width CAP_SMOOTH_M) by at most CAP_MAX_DROP_M (the landing knee flexes more); after toe off
 #: the cap rises by CAP_GROWTH (metres per cycle^2) so the release is smooth. The drop is weighted by a
 #: smoothstep in the trailing cycle's rv over CAP_RV (1/s; none at slow speed, where the landing knee keeps its
@@ -56,6 +60,9 @@ HEEL_RISE_SMOOTH_M = 0.01
 CAP_PITCH_RAD = np.deg2rad(78.0)
 CAP_SMOOTH_M = 0.05
 CAP_GROWTH = 40.0
+#: Where the cap falls at toe off (the push-off knee still rising), the growth is raised so that the
+#: continuation dips at most this far (metres) below the cap at toe off.
+CAP_DIP_M = 0.02
 CAP_MAX_DROP_M = 0.06
 CAP_RV = (1.0, 2.0)
 #: Window (cycles before heel off, after toe off) where the cap is evaluated; outside it the cap lies far
@@ -137,7 +144,7 @@ class HeightPlanner:
         - land: the leading leg reaches its stance foot (heel strike roll, then flat) with the knee of
           ``stance_knee``; next: the other leg reaches its heel-strike foot pose with KNEE_MIN_FLEXION_RAD;
         - heel_rise: the leading leg, heel up in its push-off, has the knee of ``push_off_knee`` and the ankle
-          dorsiflexion HEEL_RISE_DORSIFLEXION_RAD (its foot pitch solved so its hip is where the plan puts it);
+          dorsiflexion of HEEL_RISE_DORSIFLEXION_RAD (its foot pitch solved so its hip is where the plan puts it);
         - cap: each leg in its own push-off, continued after its toe off (:meth:`_cap`).
         """
         phi = 0.5 * j + t
@@ -152,7 +159,10 @@ class HeightPlanner:
             k = np.floor(0.5 * j) + np.where(is_lead, 0.0, np.where(even, 0.0, 1.0))
             ankle = self.foot_roll.ankle_of(heel_down_pose(fp, self.foot_roll, k, np.where(is_lead, t, 0.0)))
             rv, t_toe_off, t_heel_off, _ = fp.timing(k)
-            c_land = self.reach.hip_ceiling(hip, ankle, np.where(is_lead, stance_knee(t, rv), KNEE_MIN_FLEXION_RAD))
+            # the landing knee grows with the speed at the heel strike (a short first step lands softly)
+            rv_hs = self.level.progression.rv_at_phi(k + PHASE_OFFSET[side])
+            knee = stance_knee(t, rv_hs, low_speed_amplitude(self.level.progression.rv_at_phi(phi)))
+            c_land = self.reach.hip_ceiling(hip, ankle, np.where(is_lead, knee, KNEE_MIN_FLEXION_RAD))
             land = np.where(is_lead, c_land, land)
             nxt = np.where(is_lead, nxt, c_land)
             sel = is_lead & (t >= LOADING_END)  # where the heel-rise construction is used
@@ -167,28 +177,27 @@ class HeightPlanner:
 
     def _heel_rise(self, fp: Footprints, k, t, t_heel_off, t_toe_off, hip, heading_b) -> np.ndarray:
         """Height (metres above the level plan's) at which the leading leg, its foot pitched about the rolling
-        toe, has the push-off knee and HEEL_RISE_DORSIFLEXION_RAD with its hip at the plan's forward position."""
+        toe, has the push-off knee and the HEEL_RISE_DORSIFLEXION_RAD ramp with its hip at the plan's forward
+        position."""
         contact, heading = fp.at(k)
         path_heading = self.level.progression.heading_at_phi(k + PHASE_OFFSET[fp.side] + t)
-        yaw = push_off_yaw(heading, path_heading, t, t_heel_off, t_toe_off)
-        knee = push_off_knee(t, t_heel_off, t_toe_off)
+        yaw = push_off_yaw(heading, path_heading + fp.toe_out_yaw_rad, t, t_heel_off, t_toe_off)
+        knee = push_off_knee(t, t_heel_off, t_toe_off, fp.timing(k)[0])
+        df0, df1 = HEEL_RISE_DORSIFLEXION_RAD
+        dorsi = df0 + (df1 - df0) * smoothstep((t - LOADING_END) / (BRIDGE_START - LOADING_END))
         fb = np.stack([np.cos(heading_b), np.sin(heading_b)], -1)
         goal = np.sum(hip[..., :2] * fb, -1)
         L1, L2 = self.reach.L1, self.reach.L2
 
         def hip_of(pitch):
             a = self.foot_roll.ankle(contact, heading, pitch, yaw)
-            lean = HEEL_RISE_DORSIFLEXION_RAD + pitch
+            lean = dorsi + pitch
             f = np.sum(a[..., :2] * fb, -1) + L2 * np.sin(lean) + L1 * np.sin(lean - knee)
             return f, a[..., 2] + L2 * np.cos(lean) + L1 * np.cos(lean - knee)
 
-        lo = np.zeros(np.shape(t))
-        hi = np.full(np.shape(t), PUSH_OFF_PITCH_MAX_RAD)
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            ahead = hip_of(mid)[0] > goal
-            lo, hi = np.where(ahead, lo, mid), np.where(ahead, mid, hi)
-        return hip_of(0.5 * (lo + hi))[1] - hip[..., 2]
+        pitch = bracketed_root(lambda p: goal - hip_of(p)[0], np.zeros(np.shape(t)),
+                               np.full(np.shape(t), PUSH_OFF_PITCH_MAX_RAD), BISECTIONS)
+        return hip_of(pitch)[1] - hip[..., 2]
 
     def _cap(self, fp: Footprints, phi):
         """The trailing cap of foot ``fp`` at global phases phi (...) and its weight: in its own stance, from
@@ -211,22 +220,24 @@ class HeightPlanner:
             c_end = self._cap_in_stance(fp, ku, fp.timing(ku)[1] - d)[inv.reshape(-1)]
             dt_own = np.maximum(ts - toe_off, 0.0)
             with np.errstate(invalid="ignore"):
-                c_s = c_in + (c_in - c_end) / d * dt_own + CAP_GROWTH * dt_own * dt_own
+                slope = (c_in - c_end) / d
+                growth = np.maximum(CAP_GROWTH, np.maximum(-slope, 0.0) ** 2 / (4.0 * CAP_DIP_M))
+                c_s = c_in + slope * dt_own + growth * dt_own * dt_own
             c_own[sel] = np.where(np.isnan(c_s), np.inf, c_s)
         u_w = np.clip((rv_own - CAP_RV[0]) / (CAP_RV[1] - CAP_RV[0]), 0.0, 1.0)
         return c_own, smoothstep(u_w)
 
     def _cap_in_stance(self, fp: Footprints, k, t) -> np.ndarray:
         """The cap of stances k at times t (...) up to toe off: highest height of {B} at which the leg reaches
-        its foot pitched to CAP_PITCH_RAD with the push-off knee; +inf where out of reach."""
-        _, t_toe_off, t_heel_off, _ = fp.timing(k)
+        its foot pitched to CAP_PITCH_RAD with the concave push-off knee; +inf where out of reach."""
+        rv, t_toe_off, t_heel_off, _ = fp.timing(k)
         contact, heading = fp.at(k)
         T_c, q_c, path_heading = self.level.body(k + PHASE_OFFSET[fp.side] + t)
-        yaw = push_off_yaw(heading, path_heading, t, t_heel_off, t_toe_off)
+        yaw = push_off_yaw(heading, path_heading + fp.toe_out_yaw_rad, t, t_heel_off, t_toe_off)
         ankle = self.foot_roll.ankle(contact, heading, np.full(np.shape(t), CAP_PITCH_RAD), yaw)
         hip = self.reach.hip(self.model, fp.side, T_c, q_c)
         with np.errstate(invalid="ignore"):
-            c = self.reach.hip_ceiling(hip, ankle, push_off_knee(t, t_heel_off, t_toe_off))
+            c = self.reach.hip_ceiling(hip, ankle, push_off_knee(t, t_heel_off, t_toe_off, rv, concave=True))
         return np.where(np.isnan(c), np.inf, c)
 
 

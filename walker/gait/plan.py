@@ -17,13 +17,14 @@ from ..body import SIDES, HumanModel
 from ..path import Path
 from .feet import FootTrack
 from .foot_roll import FootRoll
-from .footprints import Footprints
+from .footprints import STEP_WIDTH_PER_M, Footprints
 from .leg_reach import LegReach
 from .pelvis import PelvisPlan
 from .pelvis_height import HeightPlanner, plan_pelvis_height
 from .progression import Progression
 from .stance import Stance
 from .swing import Swing
+from .transitions import SpeedEnvelope
 
 __all__ = ["GaitPlan"]
 
@@ -51,14 +52,18 @@ class GaitPlan:
     feet: Mapping[str, FootTrack]
 
     @classmethod
-    def build(cls, model: HumanModel, path: Path, speed_m_s: float, steps: int, *, periodic: bool) -> "GaitPlan":
+    def build(cls, model: HumanModel, path: Path, speed_m_s: float, steps: int, *, periodic: bool,
+              envelope: SpeedEnvelope | None = None) -> "GaitPlan":
         """The plan of a walk of ``steps`` steps on ``path``; ``periodic`` for uniform straight walking (the
-        height of {B} is planned over one step and repeated)."""
-        progression = Progression.along(path, speed_m_s, model.hip_height, steps)
+        height of {B} is planned over one step and repeated); ``envelope`` for a walk from or into quiet
+        standing (``transitions``)."""
+        progression = Progression.along(path, speed_m_s, model.hip_height, steps, envelope)
+        holds = () if envelope is None else envelope.holds
         foot_roll = FootRoll.of_model(model)
         reach = LegReach.of_model(model)
         cycles = range(-CYCLES_BEFORE, int(np.ceil(steps / 2)) + 1 + CYCLES_AFTER)
-        footprints = MappingProxyType({side: Footprints.plan(side, progression, model.hip_width, foot_roll, cycles)
+        width = STEP_WIDTH_PER_M * model.height
+        footprints = MappingProxyType({side: Footprints.plan(side, progression, width, foot_roll, cycles, holds=holds)
                                        for side in SIDES})
         planner = HeightPlanner(model, PelvisPlan(progression), footprints, foot_roll, reach)
         height: Callable = plan_pelvis_height(planner, periodic=periodic, phi_end=steps / 2)

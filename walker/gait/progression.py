@@ -4,7 +4,9 @@ The global phase phi counts right-leg cycles (phi = k at the k-th right heel str
 advances by one cycle per stride of the local speed (Boulic's RLc Ht) and time by ds / v, so on a path with
 speed changes step length and duration follow the speed. A walk at one speed is exactly linear, s = phi x
 stride and time = phi x Dc, which makes its figure periodic to the last bit (the symmetry shortcut relies on
-it). Metres, seconds, m/s.
+it). A walk from or into quiet standing multiplies the speed by a ``transitions.SpeedEnvelope`` e(phi) at the
+path's cadence: the steady phase psi of the tables above then advances by dpsi = e dphi, so s(phi) =
+s(psi(phi)), and time by the cycle duration at the path's speed. Metres, seconds, m/s.
 """
 
 from __future__ import annotations
@@ -15,12 +17,17 @@ import numpy as np
 
 from ..path import Path
 from .boulic import cycle_laws
+from .transitions import SpeedEnvelope
 
 __all__ = ["Progression"]
 
 #: Arc-length spacing of the phase and time tables of a walk with speed changes (trapezoidal integration of
 #: dphi/ds = 1 / stride and dt/ds = 1 / v; the speed changes over metres, so 5 mm resolves it).
 TABLE_SPACING_M = 0.005
+
+#: Phase spacing (cycles) of the tables of a walk with a speed envelope (trapezoidal integration of
+#: dpsi/dphi = e and dt/dphi = Dc).
+ENVELOPE_SPACING = 1.0 / 2000.0
 
 #: The tables reach this many cycles before the start and after the end of the walk, where the planner
 #: looks for the previous and next footprints.
@@ -39,7 +46,10 @@ class Progression:
     uniform : True when the speed never changes: then s and time are exactly linear in phi.
     s_table_m, phi_table, time_table_s : the integrated tables (used when not ``uniform``): metres, cycles,
         seconds; phi = 0 and time = 0 at s = 0 (read-only).
-    stride_m, cycle_s : stride and cycle duration at the start of the walk.
+    stride_m, cycle_s : stride and cycle duration at the path's speed at its start (s = 0).
+    envelope : the ``SpeedEnvelope`` of a walk from or into standing, else None.
+    env_phi, env_s_m, env_time_s : the phase tables of such a walk: phase, arc length, time (read-only); s = 0
+        and time = 0 at its first frame (``SpeedEnvelope.phi_first``: the standing pose of a start).
     """
 
     path: Path
@@ -51,10 +61,16 @@ class Progression:
     time_table_s: np.ndarray
     stride_m: float
     cycle_s: float
+    envelope: SpeedEnvelope | None = None
+    env_phi: np.ndarray | None = None
+    env_s_m: np.ndarray | None = None
+    env_time_s: np.ndarray | None = None
 
     @classmethod
-    def along(cls, path: Path, speed_m_s: float, leg_height_m: float, steps: int) -> "Progression":
-        """The progression of a walk of ``steps`` steps on ``path`` for a leg height of ``leg_height_m``."""
+    def along(cls, path: Path, speed_m_s: float, leg_height_m: float, steps: int,
+              envelope: SpeedEnvelope | None = None) -> "Progression":
+        """The progression of a walk of ``steps`` steps on ``path`` for a leg height of ``leg_height_m``, its
+        speed times ``envelope`` (None: steady throughout)."""
         sp = path.speeds if path.speeds is not None else np.array([speed_m_s])
         v_hi, v_lo = float(np.max(sp)), float(np.min(sp))
         stride = lambda v: cycle_laws(v / leg_height_m).rel_stride * leg_height_m  # noqa: E731
@@ -74,13 +90,37 @@ class Progression:
         phi, tim = phi - phi[i0], tim - tim[i0]
         for table in (s, phi, tim):
             table.setflags(write=False)
-        return cls(path=path, speed_m_s=float(speed_m_s), leg_height_m=float(leg_height_m),
+        prog = cls(path=path, speed_m_s=float(speed_m_s), leg_height_m=float(leg_height_m),
                    uniform=path.is_uniform, s_table_m=s, phi_table=phi, time_table_s=tim,
                    stride_m=float(stride(v0)), cycle_s=float(cycle_laws(v0 / leg_height_m).cycle_s))
+        if envelope is None or not (envelope.start or envelope.stop):
+            return prog
+        return prog._enveloped(envelope, steps)
+
+    def _enveloped(self, envelope: SpeedEnvelope, steps: int) -> "Progression":
+        """This progression with the speed times ``envelope``, tabulated over the phase."""
+        lo, hi = -TABLE_MARGIN_CYCLES, steps / 2 + TABLE_MARGIN_CYCLES
+        n = int(round((hi - lo) / ENVELOPE_SPACING))
+        phi = lo + np.arange(n + 1) * ENVELOPE_SPACING
+        i0 = int(round((envelope.phi_first - lo) / ENVELOPE_SPACING))  # s = 0 and time 0 at the first frame
+        e = envelope(phi)
+        psi = np.concatenate([[0.0], np.cumsum(0.5 * (e[1:] + e[:-1]) * ENVELOPE_SPACING)])
+        s = self.s_of_phi(psi - psi[i0])
+        dc = cycle_laws(self.path.speed_at(s, self.speed_m_s) / self.leg_height_m).cycle_s
+        tim = np.concatenate([[0.0], np.cumsum(0.5 * (dc[1:] + dc[:-1]) * ENVELOPE_SPACING)])
+        tim = tim - tim[i0]
+        for table in (phi, s, tim):
+            table.setflags(write=False)
+        return Progression(path=self.path, speed_m_s=self.speed_m_s, leg_height_m=self.leg_height_m,
+                           uniform=self.uniform, s_table_m=self.s_table_m, phi_table=self.phi_table,
+                           time_table_s=self.time_table_s, stride_m=self.stride_m, cycle_s=self.cycle_s,
+                           envelope=envelope, env_phi=phi, env_s_m=s, env_time_s=tim)
 
     def s_of_phi(self, phi) -> np.ndarray:
         """Arc length (metres) at phases phi (...)."""
         phi = np.asarray(phi, dtype=np.float64)
+        if self.envelope is not None:
+            return np.interp(phi, self.env_phi, self.env_s_m)
         if self.uniform:
             return phi * self.stride_m
         return np.interp(phi, self.phi_table, self.s_table_m)
@@ -88,13 +128,16 @@ class Progression:
     def time_of_phi(self, phi) -> np.ndarray:
         """Time (seconds) at phases phi (...)."""
         phi = np.asarray(phi, dtype=np.float64)
+        if self.envelope is not None:
+            return np.interp(phi, self.env_phi, self.env_time_s)
         if self.uniform:
             return phi * self.cycle_s
         return np.interp(phi, self.phi_table, self.time_table_s)
 
     def speed_at_phi(self, phi) -> np.ndarray:
         """Walking speed (m/s) at phases phi (...)."""
-        return self.path.speed_at(self.s_of_phi(phi), self.speed_m_s)
+        v = self.path.speed_at(self.s_of_phi(phi), self.speed_m_s)
+        return v if self.envelope is None else v * self.envelope(phi)
 
     def rv_at_phi(self, phi) -> np.ndarray:
         """Boulic's normalised speed rv = v / Ht (1/s) at phases phi (...)."""

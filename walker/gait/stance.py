@@ -4,11 +4,12 @@
   ``T_FOOT_FLAT`` (``heel_down_pose``).
 - Foot flat: fixed on its footprint.
 - Push-off: from ``LOADING_END`` on, the knee goal is the smooth maximum of the flat foot's knee under the
-  planned hip and the trailing-knee target ``knee.push_off_knee``; the foot pitch about its rolling toe is
-  the smallest (bisection) at which the knee reaches that goal and the ankle's sagittal dorsiflexion stays
-  within ``PUSH_OFF_DORSIFLEXION_MAX_RAD``. Where that pitch is 0 the heel stays down. So the trailing knee
-  follows a smooth target instead of a fixed pitch profile. On curves the foot pivots on its toe towards the
-  path's heading (``foot_roll.pivot_share``).
+  planned hip and the trailing-knee target ``knee.push_off_knee``; the foot pitches about its rolling toe to
+  where the knee reaches that goal (the root of the hip-ankle distance, ``_curves.bracketed_root``), then on
+  by twice the ankle's excess over ``PUSH_OFF_DORSIFLEXION_MAX_RAD`` (its dorsiflexion measured in the leg's
+  own plane), at most ``PUSH_OFF_PITCH_MAX_RAD`` (a C1 soft limit). Where that pitch is 0 the heel stays down.
+  So the trailing knee follows a smooth target instead of a fixed pitch profile, continuously in the plan. On
+  curves the foot pivots on its toe towards the path's heading (``foot_roll.pivot_share``).
 
 t is the foot's normalised cycle time since its heel strike, k its stance index; metres, radians.
 """
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._curves import smooth_max0, smoothstep
+from .._curves import bracketed_root, smooth_max0, smoothstep
 from ..body import HumanModel
 from ..dh import wrap_angle
 from .foot_roll import FootRoll, pivot_share
@@ -35,10 +36,14 @@ __all__ = ["Stance", "heel_down_pose", "push_off_yaw", "PUSH_OFF_DORSIFLEXION_MA
 #: the heel rises at the latest there.
 PUSH_OFF_DORSIFLEXION_MAX_RAD = np.deg2rad(17.0)
 
+#: The push-off foot pitches on by this many times its dorsiflexion's excess over the cap, this many times.
+DORSIFLEXION_GAIN = 2.0
+DORSIFLEXION_STEPS = 2
+
 #: Largest push-off foot pitch (heel up): the ellipsoid foot nearly on its tip.
 PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
 
-#: Bisection steps of the foot-pitch solves: 82 deg / 2^16, 0.001 deg.
+#: Bisection steps of the foot-pitch solves (82 deg / 2^16, 0.001 deg, then the last bracket's secant).
 BISECTIONS = 16
 
 
@@ -94,30 +99,50 @@ class Stance:
     def _push_off(self, k, t, T_flat):
         """Foot pitch (0 where the heel stays down), heel-up mask, yaw, footprint contact and heading of
         push-off samples k, t (n,) whose heel-down poses are T_flat (n, 4, 4)."""
-        _, t_toe_off, t_heel_off, _ = self.footprints.timing(k)
+        rv, t_toe_off, t_heel_off, _ = self.footprints.timing(k)
         contact, heading = self.footprints.at(k)
         T_B2W, q_body, psi_b = self.pelvis.body(k + PHASE_OFFSET[self.side] + t)
         hip = self.reach.hip(self.model, self.side, T_B2W, q_body)
         k_flat = self.reach.knee(np.linalg.norm(self.foot_roll.ankle_of(T_flat) - hip, axis=-1))
-        knee = k_flat + smooth_max0(push_off_knee(t, t_heel_off, t_toe_off) - k_flat, PUSH_OFF_SMOOTH_RAD)
+        knee = k_flat + smooth_max0(push_off_knee(t, t_heel_off, t_toe_off, rv) - k_flat, PUSH_OFF_SMOOTH_RAD)
         d_goal = self.reach.distance(knee)
-        yaw = push_off_yaw(heading, psi_b, t, t_heel_off, t_toe_off)
-        cb, sb = np.cos(psi_b), np.sin(psi_b)
+        yaw = push_off_yaw(heading, psi_b + self.footprints.toe_out_yaw_rad, t, t_heel_off, t_toe_off)
 
-        def enough(pitch):
-            # the heel is high enough: the knee at least at its goal and the ankle's dorsiflexion (shank lean
-            # minus foot pitch, sagittal) within PUSH_OFF_DORSIFLEXION_MAX_RAD
-            v = self.foot_roll.ankle(contact, heading, pitch, yaw) - hip
-            fwd, upw = cb * v[..., 0] + sb * v[..., 1], v[..., 2]
-            a_th, kn = np.moveaxis(self.reach.planar(fwd, upw), -1, 0)
-            return (np.linalg.norm(v, axis=-1) <= d_goal) & (kn - a_th - pitch <= PUSH_OFF_DORSIFLEXION_MAX_RAD)
+        def ankle(pitch):
+            return self.foot_roll.ankle(contact, heading, pitch, yaw) - hip
 
-        up = ~enough(np.zeros_like(t))
-        lo = np.zeros_like(t)
-        hi = np.full_like(t, PUSH_OFF_PITCH_MAX_RAD)
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            ok = enough(mid)
-            lo, hi = np.where(ok, lo, mid), np.where(ok, mid, hi)
-        pitch = np.where(up, 0.5 * (lo + hi), 0.0)
+        def far(pitch):
+            # > 0 while the knee is short of its goal: the hip-ankle distance beyond d_goal, in leg lengths
+            # (decreasing as the heel rises and the ankle comes nearer the hip)
+            return (np.linalg.norm(ankle(pitch), axis=-1) - d_goal) / (self.reach.L1 + self.reach.L2)
+
+        def dorsiflexion_excess(pitch):
+            # the ankle's dorsiflexion beyond PUSH_OFF_DORSIFLEXION_MAX_RAD, in the leg's plane: thigh, shank
+            # and the ankle-toe line are coplanar in the dual-elbow leg (theta4, theta5 parallel), so the
+            # shank makes the angle gamma - beta with the toe line, gamma between the ankle-hip line and the
+            # toe line, beta between that line and the shank; 0 dorsiflexion at 90 deg + the foot slope
+            T = self.foot_roll.pose(contact, heading, pitch, yaw)
+            a = self.foot_roll.ankle_of(T)
+            toe = -np.einsum("...ij,j->...i", T[..., :3, :3], self.foot_roll.ankle_m)  # ankle -> toe tip
+            v = hip - a
+            d = np.linalg.norm(v, axis=-1)
+            cos_g = np.sum(v * toe, -1) / (d * np.linalg.norm(toe, axis=-1))
+            L1, L2 = self.reach.L1, self.reach.L2
+            cos_b = np.clip((L2 * L2 + d * d - L1 * L1) / (2 * L2 * d), -1.0, 1.0)
+            dorsi = 0.5 * np.pi + self.model.foot_slope - (np.arccos(np.clip(cos_g, -1.0, 1.0)) - np.arccos(cos_b))
+            return dorsi - PUSH_OFF_DORSIFLEXION_MAX_RAD
+
+        zero = np.zeros_like(t)
+        reach = np.where(far(zero) > 0.0,
+                         bracketed_root(far, zero, np.full_like(t, PUSH_OFF_PITCH_MAX_RAD), BISECTIONS), 0.0)
+        # where the ankle would dorsiflex past the cap, the foot pitches on by twice the excess (raising the
+        # heel by D lowers the dorsiflexion by about D while the leg is not compressed; the factor covers the
+        # knee's flexion as the ankle comes nearer the hip). Continuous in the plan, unlike the smallest pitch
+        # meeting both bounds, which jumps where the dorsiflexion crosses its cap a second time.
+        pitch = reach
+        for _ in range(DORSIFLEXION_STEPS):
+            pitch = pitch + smooth_max0(DORSIFLEXION_GAIN * dorsiflexion_excess(pitch), np.deg2rad(1.0))
+        # at most PUSH_OFF_PITCH_MAX_RAD: a C1 soft minimum, so the foot's rate stays continuous into the swing
+        pitch = pitch - smooth_max0(pitch - PUSH_OFF_PITCH_MAX_RAD, PUSH_OFF_SMOOTH_RAD)
+        up = pitch > 0.0
         return pitch, up, yaw, contact, heading

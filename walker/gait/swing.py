@@ -1,10 +1,10 @@
 """The swing foot (Section 4.1, phase 3): from toe off of stance k to the heel strike of stance k + 1.
 
-In the body's heading frame the ankle follows the planar forward kinematics of Boulic's hip and knee
-flexion curves from the hip, each corrected by an end blend (``_curves.end_blend``) so that angles and rates
-match the stance poses at toe off (u = 0) and heel strike (u = 1); the lateral offset is such a blend of the
-two ends. The foot pitch gives Boulic's ankle flexion relative to that shank, with the same kind of end
-correction; the heading blends between the footprints; the ankle is raised where the foot would come closer
+In the body's heading frame the ankle follows the planar forward kinematics of a thigh and a knee curve
+shaped by adult norms (``swing_angles``: C1 splines from the stance poses' angles and rates at toe off,
+u = 0, through the norm's knots to those at heel strike, u = 1); the lateral offset is an end blend
+(``_curves.end_blend``) of the two ends. The foot pitch gives the ankle curve's dorsiflexion relative to
+that shank; the heading blends between the footprints; the ankle is raised where the foot would come closer
 to the floor than its clearance. u = (t - toe off) / (1 - toe off) is the swing's progress; metres, radians.
 """
 
@@ -14,14 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._curves import end_blend, smooth_max, smoothstep
+from .._curves import end_blend, knot_spline, smooth_max, smooth_max0, smoothstep
 from .._geometry import lowest_point_z, pose, rot_y, rot_z
 from ..dh import wrap_angle
-from .boulic import sagittal_angles
 from .footprints import PHASE_OFFSET
-from .stance import Stance
+from .stance import PUSH_OFF_PITCH_MAX_RAD, Stance
 
-__all__ = ["Swing", "SWING_CLEARANCE_PER_M"]
+__all__ = ["Swing", "swing_angles", "SWING_CLEARANCE_PER_M"]
 
 #: Least height of the swing foot's lowest point at mid-swing per metre of stature (a sine bump along the
 #: swing): ~1.5 cm minimum toe clearance at 1.75 m (adult minimum toe clearance 1-2 cm; Winter 1992,
@@ -39,9 +38,46 @@ CLEARANCE_SMOOTH_M = 0.01
 #: the foot lands and leaves without a vertical speed, and full lift away from them.
 CLEARANCE_FADE_ORDER = 8
 
+#: The swing's sagittal knots (``swing_angles``) as (u, degrees), u the swing's progress from toe off, from
+#: adult norms (Perry & Burnfield, *Gait Analysis*, 2nd ed. 2010, ch. 4-6; Winter, *Biomechanics and Motor
+#: Control of Human Movement*, 4th ed. 2009; Kadaba et al. 1990, J Orthop Res 8:383; at toe off ~62 % of the
+#: cycle, u = 0.24 is 71 %): the knee peaks at 60 deg (norm 58-65 deg at 70-73 %) and extends through mid
+#: swing; the thigh reaches a few degrees above its heel-strike angle at u = 0.6 (85 %); the ankle is back
+#: to neutral by mid swing (u = 0.47, 80 %).
+SWING_KNEE_KNOTS = ((0.22, 60.0), (0.53, 48.0), (0.74, 16.5))
+SWING_THIGH_KNOTS = ((0.6, 2.0),)
+#: ... and the thigh flexing from toe off: this far (degrees) above its toe-off angle at u (it would otherwise
+#: go on extending with its toe-off rate at fast walking).
+SWING_THIGH_START_KNOTS = ((0.14, 3.0),)
+SWING_ANKLE_KNOTS = ((0.47, 0.0),)
+
+#: Largest toe-down pitch of the swing foot: a C1 soft minimum of this width keeps the foot from pitching
+#: past vertical just after toe off (its rolling push-off may leave it with a rising pitch).
+SWING_PITCH_SMOOTH_RAD = np.deg2rad(2.0)
+SWING_PITCH_MAX_RAD = PUSH_OFF_PITCH_MAX_RAD + SWING_PITCH_SMOOTH_RAD
+
 #: Step (normalised cycle time) of the one-sided differences that give the stance poses' rates at toe off and
 #: heel strike.
 END_RATE_STEP = 1e-5
+
+
+def swing_angles(u, thigh_ends, knee_ends, ankle_ends):
+    """Thigh angle from the vertical (+ forward), knee flexion and ankle dorsiflexion (radians) along the swing
+    u in [0, 1] (toe off to heel strike); ``*_ends`` = (value at toe off, its rate, value at heel strike, its
+    rate), rates per unit u, from the stance poses.
+
+    Each is a ``knot_spline``, C1 with the stance at both ends, through the knots (u, degrees) of
+    SWING_KNEE_KNOTS, SWING_THIGH_START_KNOTS (relative to the toe-off angle), SWING_THIGH_KNOTS (relative to
+    the heel-strike angle) and SWING_ANKLE_KNOTS.
+    """
+    def spline(ends, knots, offset=0.0, first=()):
+        y0, m0, y1, m1 = ends
+        knots = [(k, y0 + np.deg2rad(v)) for k, v in first] + [(k, offset + np.deg2rad(v) + 0 * y0) for k, v in knots]
+        x = [np.zeros_like(y0)] + [np.full_like(y0, k) for k, _ in knots] + [np.ones_like(y0)]
+        return knot_spline(u, np.stack(x, -1), np.stack([y0] + [v for _, v in knots] + [y1], -1), m0, m1)
+
+    thigh = spline(thigh_ends, SWING_THIGH_KNOTS, thigh_ends[2], SWING_THIGH_START_KNOTS)
+    return thigh, spline(knee_ends, SWING_KNEE_KNOTS), spline(ankle_ends, SWING_ANKLE_KNOTS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,11 +115,11 @@ class Swing:
         k = np.asarray(k, dtype=np.float64)
         t = np.asarray(t, dtype=np.float64)
         k, t = np.broadcast_arrays(k, t)
-        rv, t_toe_off, _, _ = self.stance.footprints.timing(k)
+        t_toe_off = self.stance.footprints.timing(k)[1]
         dur = 1.0 - t_toe_off
         u = np.clip((t - t_toe_off) / dur, 0.0, 1.0)
         Te, loc, ang, d_du = self._ends(k, t_toe_off, dur)
-        fwd, lat, up, pitch = self._sagittal(u, rv, t_toe_off, dur, loc, ang, self.stance.foot_roll.pitch_of(Te), d_du)
+        fwd, lat, up, pitch = self._sagittal(u, loc, ang, self.stance.foot_roll.pitch_of(Te), d_du)
         st = self.stance
         T_B2W, q_body, psi = st.pelvis.body(k + PHASE_OFFSET[st.side] + t_toe_off + u * dur)
         hip = st.reach.hip(st.model, st.side, T_B2W, q_body)
@@ -95,24 +131,21 @@ class Swing:
         ankle = self._clear(ankle, R, u)
         return pose(R, ankle - np.einsum("...ij,...j->...i", R, st.foot_roll.ankle_m))
 
-    def _sagittal(self, u, rv, t_toe_off, dur, loc, ang, pitch_e, d_du):
+    def _sagittal(self, u, loc, ang, pitch_e, d_du):
         """Ankle (forward, lateral, up) from the hip in the heading frame and the foot pitch along the swing:
-        Boulic's curves with the end corrections."""
-        eps = END_RATE_STEP
+        the thigh, knee and ankle curves of ``swing_angles`` on the planar leg."""
         v0, v1 = loc[..., 0, :], loc[..., 2, :]
         dv0, dv1 = (v0 - loc[..., 1, :]) * d_du, (loc[..., 3, :] - v1) * d_du
         g0, g1 = ang[..., 0, :], ang[..., 2, :]
         dg0, dg1 = (g0 - ang[..., 1, :]) * d_du, (ang[..., 3, :] - g1) * d_du
-        # Boulic's angles along the swing (index 0) and at its ends (1: toe-off, 2: +eps, 3: 1 - eps, 4: 1)
-        one = 1.0 + 0 * t_toe_off
-        tb = np.stack([t_toe_off + u * dur, t_toe_off, t_toe_off + eps, 1.0 - eps + 0 * t_toe_off, one], -1)
-        sag = sagittal_angles(tb, rv[..., None], t_toe_off[..., None])  # (..., 5, 3) hip, knee, ankle
-        bo = sag[..., :2]
-        db0 = (bo[..., 2, :] - bo[..., 1, :]) * d_du
-        db1 = (bo[..., 4, :] - bo[..., 3, :]) * d_du
-        corr = end_blend(u, g0 - bo[..., 1, :], g1 - bo[..., 4, :], dg0 - db0, dg1 - db1, BLEND_ORDER)
-        a_th = bo[..., 0, 0] + corr[..., 0]
-        knee = bo[..., 0, 1] + corr[..., 1]
+        # the ankle's sagittal dorsiflexion at the ends: foot pitch (toe down) = -(shank angle + dorsiflexion)
+        dp = d_du[..., 0]
+        ank0 = -pitch_e[..., 0] - (g0[..., 0] - g0[..., 1])
+        ank1 = -pitch_e[..., 2] - (g1[..., 0] - g1[..., 1])
+        dank0 = -(pitch_e[..., 0] - pitch_e[..., 1]) * dp - (dg0[..., 0] - dg0[..., 1])
+        dank1 = -(pitch_e[..., 3] - pitch_e[..., 2]) * dp - (dg1[..., 0] - dg1[..., 1])
+        a_th, knee, ank = swing_angles(u, (g0[..., 0], dg0[..., 0], g1[..., 0], dg1[..., 0]),
+                                       (g0[..., 1], dg0[..., 1], g1[..., 1], dg1[..., 1]), (ank0, dank0, ank1, dank1))
         a_sh = a_th - knee
         L1, L2 = self.stance.reach.L1, self.stance.reach.L2
         fwd = L1 * np.sin(a_th) + L2 * np.sin(a_sh)
@@ -121,17 +154,10 @@ class Swing:
         # keep the hip-ankle distance of the planar leg when adding the lateral offset
         d_p = np.hypot(fwd, up)
         shrink = np.sqrt(np.maximum(d_p * d_p - lat * lat, 0.0)) / d_p
-        # foot pitch (toe down) from Boulic's ankle flexion on this shank, corrected at the ends
-        ank = sag[..., 2]
-        raw = -(a_sh + ank[..., 0])
-        raw0 = -(g0[..., 0] - g0[..., 1] + ank[..., 1])
-        raw1 = -(g1[..., 0] - g1[..., 1] + ank[..., 4])
-        dr0 = -((dg0[..., 0] - dg0[..., 1]) + (ank[..., 2] - ank[..., 1]) * d_du[..., 0])
-        dr1 = -((dg1[..., 0] - dg1[..., 1]) + (ank[..., 4] - ank[..., 3]) * d_du[..., 0])
-        dP0 = (pitch_e[..., 0] - pitch_e[..., 1]) * d_du[..., 0]
-        dP1 = (pitch_e[..., 3] - pitch_e[..., 2]) * d_du[..., 0]
-        pitch = raw + end_blend(u, pitch_e[..., 0] - raw0, pitch_e[..., 2] - raw1, dP0 - dr0, dP1 - dr1,
-                                BLEND_ORDER)
+        pitch = -(a_sh + ank)
+        # the foot never pitches past SWING_PITCH_MAX_RAD (C1 soft minimum; inactive at toe off, where the
+        # stance pitch is at most PUSH_OFF_PITCH_MAX_RAD = SWING_PITCH_MAX_RAD - SWING_PITCH_SMOOTH_RAD)
+        pitch = pitch - smooth_max0(pitch - SWING_PITCH_MAX_RAD, SWING_PITCH_SMOOTH_RAD)
         return fwd * shrink, lat, up * shrink, pitch
 
     def _clear(self, ankle, R, u):

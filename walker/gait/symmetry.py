@@ -4,10 +4,8 @@ Uniform straight walking is periodic up to a translation by one stride per cycle
 takes the same poses in {B} as the other half a cycle later, mirrored. So the right leg and arm are solved
 over one cycle; the left ones are their half-cycle shift through ``mirror_joints`` (the paper's "simple phase
 shift"); the figure is posed over that cycle and repeated along the path. The result equals solving every
-limb directly (``limbs.solve_direct``) to about 1e-10 rad, except where a push-off heel sits exactly
-at its lift threshold in one solve and not in the other: there the two differ by a bisection step of the
-foot pitch (0.0013 deg) and the phase label may read foot flat instead of push-off (measured: up to 5e-5
-rad and 3 frames, 1.95 m at 0.8 m/s, 40 samples per step).
+limb directly (``limbs.solve_direct``) to about 1e-10 rad, phase labels alike (measured: at most 5e-11 rad
+over 1.5-1.95 m at 0.8-1.8 m/s, 40 samples per step; the push-off pitch is continuous in the plan).
 """
 
 from __future__ import annotations

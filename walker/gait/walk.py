@@ -12,11 +12,13 @@ from .boulic import RV_RANGE, cycle_laws, speed_range
 from .limbs import SolvedFrames, solve_direct
 from .plan import GaitPlan
 from .symmetry import solve_symmetric
+from .transitions import ENDS, HOLD_S, SpeedEnvelope, ramp_cycles
 
-__all__ = ["walk"]
+__all__ = ["walk", "min_steps"]
 
 
-def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, symmetric=None) -> Motion:
+def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, symmetric=None, start="steady",
+         stop="steady") -> Motion:
     """Generate a walk: Boulic's laws planned in Cartesian space, limbs by closed-form IK (Section 4).
 
     Parameters
@@ -36,16 +38,25 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         Default: straight along +Wx from the origin.
     symmetric : bool, optional
         Solve only the right leg and arm and derive the left ones by the half-cycle shift and
-        ``mirror_joints`` (Sections 3.2, 3.3). Default: True exactly for uniform straight walking; True on
-        other paths raises ValueError (the symmetry does not hold there).
+        ``mirror_joints`` (Sections 3.2, 3.3). Default: True exactly for uniform straight walking from and
+        into steady gait; True otherwise raises ValueError (the symmetry does not hold there).
+    start, stop : "steady" or "standing"
+        "steady" (default): the walk starts at a right heel strike / ends at a heel strike in steady gait.
+        "standing": it starts from quiet standing (feet side by side at the step width, knees near straight,
+        arms at the sides, still for ``transitions.HOLD_S``), the right foot taking one extra, short step
+        that lands at the first heel strike and the gait steady after the second; or it decelerates over the
+        last two steps, the last one bringing the trailing foot beside the other, and stands still for
+        HOLD_S (``walker.gait.transitions``). The held frames repeat the standing pose at the same frame
+        interval; they are double support.
 
     Returns
     -------
     Motion
         ``meta`` holds speed_m_s, height_m, leg_height_m (Ht), rv, cycle_s, stride_m, step_m,
-        cadence_steps_per_min, stance_fraction, double_support_fraction (Boulic's values at the start of
-        the walk), pelvis_height_min_m / pelvis_height_max_m (height of {B} over the walk), symmetric (the
-        symmetry shortcut was used), uniform_time, steps, samples_per_step; all plain Python scalars.
+        cadence_steps_per_min, stance_fraction, double_support_fraction (Boulic's values at the path's
+        speed at its start), pelvis_height_min_m / pelvis_height_max_m (height of {B} over the walk),
+        symmetric (the symmetry shortcut was used), uniform_time, steps, samples_per_step, start, stop,
+        held_frames_start / held_frames_stop (frames of quiet standing held); all plain Python scalars.
 
     Raises
     ------
@@ -53,16 +64,62 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         Naming ``model``, ``speed`` (with the allowed range in m/s), ``steps``, ``samples_per_step``,
         ``path`` / ``speeds`` or ``symmetric``; or if a pose is infeasible for the model.
     """
-    speed, steps, sps, path, symmetric = _validate(model, speed, steps, samples_per_step, path, symmetric)
-    plan = GaitPlan.build(model, path, speed, steps, periodic=path.is_straight and path.is_uniform)
-    n_frames = steps * sps + 1
-    phi = np.arange(n_frames) / (2 * sps)
+    speed, steps, sps, path, symmetric, envelope = _validate(model, speed, steps, samples_per_step, path, symmetric,
+                                                             start, stop)
+    periodic = path.is_straight and path.is_uniform and envelope is None
+    plan = GaitPlan.build(model, path, speed, steps, periodic=periodic, envelope=envelope)
+    phi0 = 0.0 if envelope is None else envelope.phi_first
+    n_frames = int(round((steps / 2 - phi0) * 2 * sps)) + 1
+    phi = phi0 + np.arange(n_frames) / (2 * sps)
     solved = solve_symmetric(plan, n_frames, sps) if symmetric else solve_direct(plan, phi)
-    return _motion(plan, solved, phi, symmetric=symmetric, steps=steps, samples_per_step=sps)
+    times = plan.progression.time_of_phi(phi)
+    holds = (0, 0)
+    if envelope is not None:
+        solved, times, holds = _held(solved, times, envelope)
+    return _motion(plan, solved, phi, times, symmetric=symmetric, steps=steps, samples_per_step=sps,
+                   start=start, stop=stop, holds=holds)
 
 
-def _validate(model, speed, steps, samples_per_step, path, symmetric):
-    """The checked arguments of :func:`walk`: (speed m/s, steps, samples per step, Path, symmetric)."""
+def _envelope(model, speed, path, steps, start, stop) -> SpeedEnvelope | None:
+    """The speed envelope of a walk from or into standing (None if steady at both ends): ramps sized by the
+    steady speed and cycle where the path starts and where it ends (``transitions.ramp_cycles``)."""
+    if "standing" not in (start, stop):
+        return None
+    ramps = []
+    for s in (0.0, path.length_m):
+        v = float(path.speed_at(s, speed))
+        ramps.append(ramp_cycles(v, float(cycle_laws(v / model.hip_height).cycle_s)))
+    return SpeedEnvelope(start == "standing", stop == "standing", steps / 2, *ramps)
+
+
+def min_steps(model: HumanModel, speed, path=None, *, start="steady", stop="steady") -> int:
+    """The fewest ``steps`` :func:`walk` accepts for these ends: 1 in steady gait; from or into standing, enough
+    for the speed ramps not to overlap (more at fast walking, ``transitions.ramp_cycles``)."""
+    speed, _, _, path, _, env = _validate(model, speed, 100_000, 2, path, None, start, stop)
+    return 1 if env is None else _envelope(model, speed, path, 1, start, stop).min_steps
+
+
+def _held(solved: SolvedFrames, times: np.ndarray, envelope: SpeedEnvelope):
+    """The frames with the standing pose held for HOLD_S before a start and after a stop, at the frame
+    interval of the adjacent frames; times from 0. Returns (frames, times, (frames held before, after))."""
+    before = int(round(HOLD_S / (times[1] - times[0]))) if envelope.start else 0
+    after = int(round(HOLD_S / (times[-1] - times[-2]))) if envelope.stop else 0
+    idx = np.r_[np.zeros(before, dtype=int), np.arange(len(times)), np.full(after, len(times) - 1)]
+
+    def pick(a):
+        return a[idx]
+
+    held = SolvedFrames(body=pick(solved.body), joints={k: pick(v) for k, v in solved.joints.items()},
+                        phase={k: pick(v) for k, v in solved.phase.items()}, centers=pick(solved.centers),
+                        rotations=pick(solved.rotations))
+    t = np.r_[times[0] - (times[1] - times[0]) * np.arange(before, 0, -1), times,
+              times[-1] + (times[-1] - times[-2]) * np.arange(1, after + 1)]
+    return held, t - t[0], (before, after)
+
+
+def _validate(model, speed, steps, samples_per_step, path, symmetric, start, stop):
+    """The checked arguments of :func:`walk`: (speed m/s, steps, samples per step, Path, symmetric, the speed
+    envelope or None)."""
     if not isinstance(model, HumanModel):
         raise ValueError(f"model must be a walker.HumanModel, got {type(model).__name__}")
     lo, hi = speed_range(model)
@@ -79,26 +136,36 @@ def _validate(model, speed, steps, samples_per_step, path, symmetric):
         if np.any(bad):
             raise ValueError(f"path speeds must be in [{lo:.3f}, {hi:.3f}] m/s for this model, got "
                              f"{path.speeds[bad][0]:g}")
+    for name, value in (("start", start), ("stop", stop)):
+        if value not in ENDS:
+            raise ValueError(f"{name} must be one of {', '.join(map(repr, ENDS))}, got {value!r}")
+    envelope = _envelope(model, speed, path, steps, start, stop)
+    if envelope is not None and steps < envelope.min_steps:
+        raise ValueError(f"steps must be at least {envelope.min_steps} for start={start!r} and stop={stop!r} at "
+                         f"{speed:g} m/s (the speed ramps over {envelope.start_cycles:.2f} and "
+                         f"{envelope.stop_cycles:.2f} cycles), got {steps}")
     uniform_straight = path.is_straight and path.is_uniform
     if symmetric is None:
-        symmetric = uniform_straight
+        symmetric = uniform_straight and envelope is None
     elif not isinstance(symmetric, bool):
         raise ValueError(f"symmetric must be True, False or None, got {symmetric!r}")
     elif symmetric and not uniform_straight:
         raise ValueError("symmetric must be False or None on a path with turns or speed changes")
-    return speed, steps, sps, path, symmetric
+    elif symmetric and envelope is not None:
+        raise ValueError("symmetric must be False or None for a walk with start or stop 'standing'")
+    return speed, steps, sps, path, symmetric, envelope
 
 
-def _motion(plan: GaitPlan, solved: SolvedFrames, phi: np.ndarray, *, symmetric: bool, steps: int,
-            samples_per_step: int) -> Motion:
-    """The Motion of a solved walk, with its meta (Boulic's values at the start of the walk)."""
+def _motion(plan: GaitPlan, solved: SolvedFrames, phi: np.ndarray, times: np.ndarray, *, symmetric: bool,
+            steps: int, samples_per_step: int, start: str, stop: str, holds: tuple[int, int]) -> Motion:
+    """The Motion of a solved walk, with its meta (Boulic's values at the path's speed at its start)."""
     model, prog = plan.model, plan.progression
     height = plan.pelvis.height(phi)
-    rv0 = float(prog.rv_at_phi(0.0))
+    rv0 = float(prog.path.speed_at(0.0, prog.speed_m_s)) / model.hip_height
     laws = cycle_laws(rv0)
     stride = float(laws.rel_stride) * model.hip_height
     meta = {
-        "speed_m_s": float(prog.speed_at_phi(0.0)), "height_m": model.height, "leg_height_m": model.hip_height,
+        "speed_m_s": rv0 * model.hip_height, "height_m": model.height, "leg_height_m": model.hip_height,
         "rv": rv0, "cycle_s": float(laws.cycle_s), "stride_m": stride, "step_m": stride / 2,
         "cadence_steps_per_min": 120.0 / float(laws.cycle_s),
         "stance_fraction": float(laws.stance_fraction),
@@ -107,8 +174,9 @@ def _motion(plan: GaitPlan, solved: SolvedFrames, phi: np.ndarray, *, symmetric:
         "symmetric": bool(symmetric),
         "uniform_time": bool(prog.path.is_uniform),
         "steps": steps, "samples_per_step": samples_per_step,
+        "start": start, "stop": stop, "held_frames_start": holds[0], "held_frames_stop": holds[1],
     }
-    return Motion(times=prog.time_of_phi(phi), segments=SEGMENTS, centers=solved.centers,
+    return Motion(times=times, segments=SEGMENTS, centers=solved.centers,
                   semi_axes=model.semi_axes, rotations=solved.rotations, joints=solved.joints, body=solved.body,
                   phase=solved.phase, contact={side: solved.phase[side] < 3 for side in ("right", "left")},
                   anchors=model.anchors, meta=meta)

@@ -273,7 +273,7 @@ def test_long_sequences_get_a_subsampled_real_time_gif(motion, tmp_path, monkeyp
 
 def test_strobe_poses_of_a_walk_from_and_into_standing():
     """One pose in each standing hold, the others spread over the walking (not several of the same stance)."""
-    from mitsuba_scenes.render import _strobe_frames
+    from mitsuba_scenes.strobe import strobe_frames as _strobe_frames
 
     assert _strobe_frames(list(range(101)), 6) == [0, 20, 40, 60, 80, 100]
     both = _strobe_frames(list(range(170)), 6, (22, 22))

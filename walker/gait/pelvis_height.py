@@ -27,7 +27,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from .._curves import bracketed_root, grid_interpolant, smooth_max0, smootherstep, smoothstep
+from .._curves import bracketed_root, cubic_hermite, grid_interpolant, smooth_max0, smootherstep, smoothstep
 from ..body import HumanModel
 from .foot_roll import FootRoll
 from .footprints import PHASE_OFFSET, Footprints
@@ -132,9 +132,7 @@ class HeightPlanner:
         inv = inv.reshape(-1)
         y0, m0, y1, m1, L, tb = y0[inv], m0[inv], y1[inv], m1[inv], L[inv], tb[inv]
         u = (t - tb) / L
-        # the Hermite basis in u ** 3 (a pow, which rounds otherwise than _curves.cubic_hermite's u * u * u)
-        return ((2 * u ** 3 - 3 * u * u + 1) * y0 + (u ** 3 - 2 * u * u + u) * m0
-                + (-2 * u ** 3 + 3 * u * u) * y1 + (u ** 3 - u * u) * m1)
+        return cubic_hermite(u, y0, m0, y1, m1)  # slopes per unit u
 
     def step_heights(self, j, t, *, with_cap: bool = True):
         """Candidate heights of {B} (metres) in steps j (...) at local times t (...) since their heel strike:

@@ -116,23 +116,22 @@ class Progression:
                            time_table_s=self.time_table_s, stride_m=self.stride_m, cycle_s=self.cycle_s,
                            envelope=envelope, env_phi=phi, env_s_m=s, env_time_s=tim)
 
-    def s_of_phi(self, phi) -> np.ndarray:
-        """Arc length (metres) at phases phi (...)."""
+    def _at_phi(self, phi, env_table, per_cycle, table) -> np.ndarray:
+        """A quantity tabulated over the phase: the envelope's table, linear at one speed, else the s-table's."""
         phi = np.asarray(phi, dtype=np.float64)
         if self.envelope is not None:
-            return np.interp(phi, self.env_phi, self.env_s_m)
+            return np.interp(phi, self.env_phi, env_table)
         if self.uniform:
-            return phi * self.stride_m
-        return np.interp(phi, self.phi_table, self.s_table_m)
+            return phi * per_cycle
+        return np.interp(phi, self.phi_table, table)
+
+    def s_of_phi(self, phi) -> np.ndarray:
+        """Arc length (metres) at phases phi (...)."""
+        return self._at_phi(phi, self.env_s_m, self.stride_m, self.s_table_m)
 
     def time_of_phi(self, phi) -> np.ndarray:
         """Time (seconds) at phases phi (...)."""
-        phi = np.asarray(phi, dtype=np.float64)
-        if self.envelope is not None:
-            return np.interp(phi, self.env_phi, self.env_time_s)
-        if self.uniform:
-            return phi * self.cycle_s
-        return np.interp(phi, self.phi_table, self.time_table_s)
+        return self._at_phi(phi, self.env_time_s, self.cycle_s, self.time_table_s)
 
     def speed_at_phi(self, phi) -> np.ndarray:
         """Walking speed (m/s) at phases phi (...)."""

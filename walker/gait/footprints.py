@@ -48,7 +48,8 @@ HEEL_OFF_LEAD = 0.17
 MIN_FLAT_FOOT_T = 0.1
 
 #: Distance between the two feet's ankle centres across the walking direction, per metre of stature: heel
-#: centres 0.08-0.10 m apart with the toe-out below (adult step width 0.07-0.12 m, Perry & Burnfield 2010).
+#: centres 0.07-0.10 m apart at 1.5-1.95 m with the toe-out below (adult step width 0.07-0.12 m, Perry &
+#: Burnfield 2010).
 STEP_WIDTH_PER_M = 0.06
 
 #: Toe-out of each foot from the walking direction (adult foot progression -5 to -10 deg through stance).
@@ -79,17 +80,19 @@ def _transition_footprints(progression: Progression, phi_hs, rv, t_over, t_toe_o
     """Arc length (metres) of the footprints of a walk from or into standing, for heel strikes at phi_hs of
     stances of speed rv (their t_over_ankle t_over, toe off t_toe_off).
 
-    The steady place is t_over ahead of the hip at heel strike at the path's speed. Speeding up from
-    standing, a foot goes no further than the speed at its heel strike carries the hip by t_over, nor than
-    leaves its stance's distance behind the hip at toe off (so the first step is short and the trailing leg
-    not cramped), and never behind the hip at heel strike (so the feet start side by side). Slowing down
-    into standing, no foot goes beyond where the walk comes to rest (so they end side by side).
+    The steady place is t_over ahead of the hip at heel strike at the path's speed; elsewhere a foot goes
+    half way between it and t_over ahead of where the hip actually is at t_over (the same place at a steady
+    speed). Speeding up from standing, a foot goes no further than the speed at its heel strike carries the
+    hip by t_over, nor than leaves its stance's distance behind the hip at toe off (so the first step is
+    short and the trailing leg not cramped), and never behind the hip at heel strike (so the feet start side
+    by side). Slowing down into standing, no foot goes beyond where the walk comes to rest (so they end side
+    by side).
     """
     env, ht = progression.envelope, progression.leg_height_m
     s_hs = progression.s_of_phi(phi_hs)
     stride_ss = cycle_laws(progression.path.speed_at(s_hs, progression.speed_m_s) / ht).rel_stride * ht
-    # half way between the steady place and t_over ahead of where the hip actually is then (slowing down,
-    # the first is too far for the trailing leg at the next heel strike, the second too near for the landing)
+    # slowing down, the steady place alone is too far for the trailing leg at the next heel strike, the
+    # actual hip's alone too near for the landing leg
     s = 0.5 * (s_hs + stride_ss * t_over + progression.s_of_phi(phi_hs + t_over))
     if env.start:
         stride_hs = cycle_laws(progression.rv_at_phi(phi_hs)).rel_stride * ht

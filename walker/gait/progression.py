@@ -11,6 +11,7 @@ s(psi(phi)), and time by the cycle duration at the path's speed. Metres, seconds
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,10 +112,7 @@ class Progression:
         tim = tim - tim[i0]
         for table in (phi, s, tim):
             table.setflags(write=False)
-        return Progression(path=self.path, speed_m_s=self.speed_m_s, leg_height_m=self.leg_height_m,
-                           uniform=self.uniform, s_table_m=self.s_table_m, phi_table=self.phi_table,
-                           time_table_s=self.time_table_s, stride_m=self.stride_m, cycle_s=self.cycle_s,
-                           envelope=envelope, env_phi=phi, env_s_m=s, env_time_s=tim)
+        return dataclasses.replace(self, envelope=envelope, env_phi=phi, env_s_m=s, env_time_s=tim)
 
     def _at_phi(self, phi, env_table, per_cycle, table) -> np.ndarray:
         """A quantity tabulated over the phase: the envelope's table, linear at one speed, else the s-table's."""

@@ -41,13 +41,13 @@ CLEARANCE_FADE_ORDER = 8
 #: The swing's sagittal knots (``swing_angles``) as (u, degrees), u the swing's progress from toe off, from
 #: adult norms (Perry & Burnfield, *Gait Analysis*, 2nd ed. 2010, ch. 4-6; Winter, *Biomechanics and Motor
 #: Control of Human Movement*, 4th ed. 2009; Kadaba et al. 1990, J Orthop Res 8:383; at toe off ~62 % of the
-#: cycle, u = 0.24 is 71 %): the knee peaks at 60 deg (norm 58-65 deg at 70-73 %) and extends through mid
+#: cycle, u = 0.22 is 70 %): the knee peaks at 60 deg (norm 58-65 deg at 70-73 %) and extends through mid
 #: swing; the thigh reaches a few degrees above its heel-strike angle at u = 0.6 (85 %); the ankle is back
 #: to neutral by mid swing (u = 0.47, 80 %).
 SWING_KNEE_KNOTS = ((0.22, 60.0), (0.53, 48.0), (0.74, 16.5))
 SWING_THIGH_KNOTS = ((0.6, 2.0),)
-#: ... and the thigh flexing from toe off: this far (degrees) above its toe-off angle at u (it would otherwise
-#: go on extending with its toe-off rate at fast walking).
+#: The thigh flexes from toe off: this far (degrees) above its toe-off angle at u (it would otherwise go on
+#: extending with its toe-off rate at fast walking).
 SWING_THIGH_START_KNOTS = ((0.14, 3.0),)
 SWING_ANKLE_KNOTS = ((0.47, 0.0),)
 

@@ -4,8 +4,8 @@ A walk with ``start="standing"`` begins half a cycle before its first right heel
 ``START_PHASE``): the left foot is down beside the right, both flat, the body still above them. The speed
 is the path's speed times an envelope e(phi) that rises from 0 at ``START_RAMP_FROM`` to 1 a ramp later
 (a smootherstep: speed and acceleration continuous; one cycle, longer for fast walks, ``ramp_cycles``),
-while the cadence is the path's steady one. So the right foot first unloads (heel rise) with the body still,
-then takes a short first step (landing at phi = 0) and the left a longer second one; the gait is steady
+while the cadence is the path's steady one. So the right foot first unloads (heel rise) as the body begins to
+move, then takes a short first step (landing at phi = 0) and the left a longer second one; the gait is steady
 after about two steps. A walk with ``stop="standing"`` is the mirror image: the envelope falls to 0 at
 ``phi_end + STOP_RAMP_TO``, and the last step (ending at phi_end) brings the trailing foot beside the other
 (the closing step of gait termination). Adults reach a steady gait within the first step or two and stop

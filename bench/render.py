@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import walker  # noqa: E402
 from mitsuba_scenes import reference  # noqa: E402
 from mitsuba_scenes.exr import write_exr  # noqa: E402
-from mitsuba_scenes.mitsuba import ensure_variant, scene_dict_from  # noqa: E402
+from mitsuba_scenes.mitsuba import ensure_variant, render_frame, scene_dict_from  # noqa: E402
 from mitsuba_scenes.preview import to_srgb8  # noqa: E402
 from mitsuba_scenes.render import _box_downscale, aux_channels, default_workers, render_sequence  # noqa: E402
 from mitsuba_scenes.scene import describe  # noqa: E402
@@ -88,10 +88,12 @@ def main(argv=None) -> int:
     rgb = np.array(img, dtype=np.float32)
     tmp = Path(tempfile.mkdtemp(prefix="walker_bench_"))
     try:
-        for comp in ("zip", "zstd", "none"):
-            _row(f"EXR write ({comp})", _median_ms(lambda: write_exr(tmp / f"f_{comp}.exr", rgb, overwrite=True,
-                                                                       compression=comp), args.repeat),
-                 f"{(tmp / f'f_{comp}.exr').stat().st_size / 1e6:.2f} MB")
+        rgba = render_frame(fs, alpha=True)  # the RGBA frame render_sequence writes
+        for comp, half in (("zip", False), ("zip", True), ("zstd", False), ("zstd", True), ("none", False)):
+            f = tmp / f"f_{comp}_{half}.exr"
+            _row(f"EXR write ({comp}{', half' if half else ''})",
+                 _median_ms(lambda: write_exr(f, rgba, overwrite=True, compression=comp, half=half), args.repeat),
+                 f"{f.stat().st_size / 1e6:.2f} MB")
         _row("preview (tone map GIF thumbnail)", _median_ms(lambda: to_srgb8(_box_downscale(rgb, 2)), args.repeat))
         dr.set_thread_count(1)
         mi.render(scene)

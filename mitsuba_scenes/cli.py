@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import sys
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
+
+from .cli_walk import add_motion_args, make_motion, parse_frames
 
 __all__ = ["main", "build_parser", "parse_size"]
 
@@ -57,17 +58,11 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _add_motion_args(p: argparse.ArgumentParser, steps_default: int = 4) -> None:
-    g = p.add_argument_group("walk")
-    g.add_argument("--speed", type=float, default=1.3, help="walking speed, m/s (default 1.3)")
-    g.add_argument("--steps", type=int, default=steps_default, help=f"number of steps (default {steps_default})")
-    g.add_argument("--samples-per-step", type=int, default=25, metavar="N",
-                   help="frames per step (default 25)")
-    g.add_argument("--height-m", type=float, default=1.75, help="stature of the walker, metres (default 1.75)")
-    g.add_argument("--start", default="steady", help="steady (default: in mid-stride) or standing (from quiet "
-                   "standing, one extra short first step)")
-    g.add_argument("--stop", default="steady", help="steady (default) or standing (slow down and stand still)")
-    g.add_argument("--from-standing", action="store_true", help="shorthand for --start standing --stop standing")
+def _add_output_args(p: argparse.ArgumentParser) -> None:
+    """``--no-progress`` and ``--quiet``, the same on every subcommand."""
+    g = p.add_argument_group("messages")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary (errors only)")
 
 
 def _add_render_args(p: argparse.ArgumentParser, out_default: str) -> None:
@@ -80,80 +75,88 @@ def _add_render_args(p: argparse.ArgumentParser, out_default: str) -> None:
     g.add_argument("--depth", action="store_true", help="add a depth channel Z (metres) to the EXR frames")
     g.add_argument("--segment-ids", action="store_true", help="add a segment_id channel (uint32) to the EXRs")
     g.add_argument("--no-preview", action="store_true", help="skip preview.png, sequence.gif and strobe.png")
-    g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--no-floor", action="store_true", help="leave out the floor plane")
     g.add_argument("--compression", default="zip", help="EXR compression: zip (default), zstd, piz, rle, none")
+    g = p.add_argument_group("frame files")
+    g.add_argument("--half", action="store_true", help="half-float colour (about 14x smaller; depth and ids "
+                   "stay float32 / uint32); default float32 for renderer regression work")
+    g.add_argument("--cryptomatte", action="store_true", help="add a Cryptomatte layer (CryptoObject00) of the "
+                   "16 segments and the floor for the compositor's Cryptomatte node")
+    g.add_argument("--layout", default="standard", help="EXR channel names: standard (R,G,B,A, depth.Z, "
+                   "IndexOB.X; default) or blender (ViewLayer.Combined.R, ViewLayer.Depth.Z, ...)")
+    g.add_argument("--far-depth", type=float, default=None, metavar="METRES",
+                   help="depth where nothing is hit (default inf; Blender uses 1e10)")
+    g.add_argument("--owner", default=None, help="the EXR 'owner' attribute (default: none)")
+    g.add_argument("--png", action="store_true", help="also write an 8-bit sRGB RGBA PNG per frame "
+                   "(frame_0000.png ...)")
+    g.add_argument("--no-exr", action="store_true", help="with --png: PNG frames only, no EXR")
+    _add_output_args(p)
+
+
+def _version() -> str:
+    """``walker X.Y.Z (mitsuba A.B.C, Python ...)``, without importing the renderer."""
+    import platform
+    from importlib import metadata
+
+    def ver(name):
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    return f"walker {ver('walker')} (mitsuba {ver('mitsuba')}, OpenEXR {ver('OpenEXR')}, Python {platform.python_version()})"
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``walker`` argument parser with the subcommands render, sweep, plot and export."""
     parser = _Parser(prog="walker", description="Walk a kinematic human model (Emiris et al.) and render it "
-                     "with Mitsuba 3.")
+                     "with Mitsuba 3.", epilog="Run 'walker COMMAND --help' for a command's options.")
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="{render,sweep,plot,export}", parser_class=_Parser)
-    sub.required = True
 
     p = sub.add_parser("render", help="render a walk to EXR frames and previews",
-                       description="Render a straight walk to EXR frames (frame_0000.exr ...), preview.png, "
-                       "sequence.gif and strobe.png.")
-    _add_motion_args(p)
+                       description="Render a walk (straight, along --waypoints, or a saved --motion) to EXR "
+                       "frames (frame_0000.exr ...), preview.png, sequence.gif and strobe.png.")
+    add_motion_args(p)
     p.add_argument("--view", default="45", help="camera view: 45, side or front (default 45)")
     p.add_argument("--fixed", action="store_true", help="a fixed camera framing the whole walk "
                    "(default: the camera follows the walker)")
+    p.add_argument("--frames", default=None, metavar="START:STOP:STEP",
+                   help="render only these motion frames (a Python slice, e.g. 0:100:2, or one index)")
     _add_render_args(p, "frames")
 
     p = sub.add_parser("sweep", help="render a walk along a scripted camera sweep (TOML)",
                        description="Render a walk with the camera following a sweep of shots from a TOML "
-                       "file (or a built-in sweep name: 45, side). The walk gets enough frames for the sweep.")
+                       "file (or a built-in sweep name: 45, side). The walk gets enough steps for the sweep.")
     p.add_argument("shots", help="sweep TOML file, or a built-in sweep name (45, side)")
-    _add_motion_args(p)
+    add_motion_args(p)
     _add_render_args(p, "sweep")
 
     p = sub.add_parser("plot", help="plot joint-angle profiles over a gait cycle (needs matplotlib)",
                        description="Plot joint-angle profiles over one gait cycle (like the paper's Figures 9 "
                        "and 10) to an image file. Needs the optional extra: pip install \"walker[plot]\".")
-    _add_motion_args(p)
-    p.add_argument("--out", default=None, help="image file, .png/.pdf/.svg (default joint_profiles.png, or "
-                   "clinical.png with --clinical)")
+    add_motion_args(p, fps_default=None)
+    p.add_argument("--out", default=None, help="image file in any format matplotlib writes: .png, .pdf, .svg, "
+                   ".jpg, .tif, ... (default joint_profiles.png, or clinical.png with --clinical)")
     p.add_argument("--clinical", action="store_true", help="the clinical gait report instead: pelvis, hip, knee, "
                    "ankle and foot progression angles over the gait cycle against adult norms")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    _add_output_args(p)
 
-    p = sub.add_parser("export", help="export the walk as BVH motion capture or clinical angles (CSV)",
-                       description="Export the walk's skeleton motion as a BVH file (Blender, MotionBuilder...) "
-                       "and/or its per-frame clinical gait angles as CSV.")
-    _add_motion_args(p)
+    p = sub.add_parser("export", help="export the walk as USD, BVH motion capture or clinical angles (CSV)",
+                       description="Export the walk as a USD scene (the 16 ellipsoids animated, the floor and a "
+                       "camera: Blender, Houdini, Omniverse, usdview), its skeleton motion as BVH (Blender, "
+                       "MotionBuilder...) and/or its per-frame clinical gait angles as CSV.")
+    add_motion_args(p)
+    p.add_argument("--usd", default=None, help="USD file to write: .usda (text), .usdc or .usd (binary); "
+                   "needs the optional extra: pip install \"walker[usd]\"")
+    p.add_argument("--camera", default="45", help="with --usd: the fixed camera of this view (45, side, front; "
+                   "default 45) or none")
     p.add_argument("--bvh", default=None, help="BVH file to write")
     p.add_argument("--csv", default=None, help="CSV file of per-frame clinical angles (degrees) to write")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    _add_output_args(p)
     return parser
-
-
-def _make_motion(args, min_frames: int = 1):
-    """The walk described by the motion arguments (``walker.walk`` on a ``walker.HumanModel``)."""
-    import walker
-
-    if args.steps < 1:
-        raise ValueError(f"--steps must be an integer >= 1, got {args.steps}")
-    sps = args.samples_per_step
-    if sps < 2:
-        raise ValueError(f"--samples-per-step must be an integer >= 2, got {sps}")
-    needed = math.ceil(min_frames / args.steps)
-    if needed > sps:
-        print(f"walker: note: --samples-per-step raised from {sps} to {needed} so the walk has the sweep's "
-              f"{min_frames} frames", file=sys.stderr)
-        sps = needed
-    try:
-        model = walker.HumanModel(height=args.height_m)
-    except ValueError as exc:
-        raise ValueError(f"--height-m: {exc}") from None
-    start, stop = ("standing", "standing") if args.from_standing else (args.start, args.stop)
-    for flag, value in (("--start", start), ("--stop", stop)):
-        if value not in ("steady", "standing"):
-            raise ValueError(f"{flag} must be steady or standing, got {value!r}")
-    try:
-        return walker.walk(model, args.speed, args.steps, samples_per_step=sps, start=start, stop=stop)
-    except ValueError as exc:
-        raise ValueError(f"--speed/--steps: {exc}") from None
 
 
 def _check_new_file(path: Path, overwrite: bool, flag: str) -> None:
@@ -168,12 +171,14 @@ def _check_new_file(path: Path, overwrite: bool, flag: str) -> None:
 
 
 def _summary(files: list[Path], out_dir: Path, stream) -> None:
-    frames = [p for p in files if p.suffix == ".exr"]
-    others = [p for p in files if p.suffix != ".exr"]
+    is_frame = [p.name.startswith("frame_") for p in files]
+    others = [p for p, f in zip(files, is_frame) if not f]
     total = sum(p.stat().st_size for p in files)
-    if frames:
-        span = frames[0].name if len(frames) == 1 else f"{frames[0].name} .. {frames[-1].name}"
-        print(f"wrote {len(frames)} EXR frame(s) to {out_dir}/: {span}", file=stream)
+    for kind, suffix in (("EXR", ".exr"), ("PNG", ".png")):
+        frames = [p for p, f in zip(files, is_frame) if f and p.suffix == suffix]
+        if frames:
+            span = frames[0].name if len(frames) == 1 else f"{frames[0].name} .. {frames[-1].name}"
+            print(f"wrote {len(frames)} {kind} frame(s) to {out_dir}/: {span}", file=stream)
     for p in others:
         print(f"wrote {p}", file=stream)
     print(f"{len(files)} file(s), {total / 1e6:.1f} MB", file=stream)
@@ -198,14 +203,35 @@ def _cmd_render(args, sweep=None) -> int:
     if not args.out.strip():
         raise ValueError("--out must name a folder, got an empty string")
     _check_out(Path(args.out))
-    motion = _make_motion(args, min_frames=sweep.fixed_frames + 1 if sweep is not None else 1)
+    files_opts = _frame_file_options(args)
+    motion = make_motion(args, min_frames=sweep.fixed_frames + 1 if sweep is not None else 1)
+    frames = parse_frames(getattr(args, "frames", None), motion.n_frames)
     with _os_errors("--out", args.out):
-        files = render_sequence(motion, Path(args.out), view, width, height, workers=args.workers,
+        files = render_sequence(motion, Path(args.out), view, width, height, frames, workers=args.workers,
                                 depth=args.depth, segment_ids=args.segment_ids, overwrite=args.overwrite,
-                                preview=not args.no_preview, progress=not args.no_progress,
-                                floor=not args.no_floor, compression=args.compression, **options)
-    _summary(files, Path(args.out), sys.stdout)
+                                preview=not args.no_preview, progress=not (args.no_progress or args.quiet),
+                                floor=not args.no_floor, compression=args.compression, **files_opts, **options)
+    if not args.quiet:
+        _summary(files, Path(args.out), sys.stdout)
     return 0
+
+
+def _frame_file_options(args) -> dict:
+    """``render_sequence`` keywords of the frame-file flags, checked."""
+    from .exr import LAYOUTS
+
+    if args.layout not in LAYOUTS:
+        raise ValueError(f"--layout must be one of {', '.join(LAYOUTS)}, got {args.layout!r}")
+    if args.far_depth is not None and not (0.0 < args.far_depth < float("inf")):
+        raise ValueError(f"--far-depth must be a finite depth > 0 in metres (e.g. 1e10), got {args.far_depth:g}")
+    if args.no_exr and not args.png:
+        raise ValueError("--no-exr needs --png (otherwise no frame would be written)")
+    exr_only = [f for f, on in (("--half", args.half), ("--cryptomatte", args.cryptomatte), ("--depth", args.depth),
+                                ("--segment-ids", args.segment_ids)) if on]
+    if args.no_exr and exr_only:
+        raise ValueError(f"{', '.join(exr_only)} only apply to EXR frames; leave them out with --no-exr")
+    return {"half": args.half, "cryptomatte": args.cryptomatte, "layout": args.layout, "far_depth": args.far_depth,
+            "owner": args.owner, "png": args.png, "exr": not args.no_exr}
 
 
 def _check_out(out: Path) -> None:
@@ -237,46 +263,71 @@ def _cmd_plot(args) -> int:
     if not args.out.strip():
         raise ValueError("--out must name a file, got an empty string")
     least = 3 if args.clinical else 2
-    if args.steps < least:
+    steps = args.steps if args.steps is not None else args.steps_default
+    if args.motion is None and steps < least:
         raise ValueError(f"--steps must be >= {least} for a plot over one gait cycle of "
                          f"{'each side' if args.clinical else 'the right side'} (a cycle is two steps), "
-                         f"got {args.steps}")
+                         f"got {steps}")
     out = Path(args.out)
     _check_new_file(out, args.overwrite, "--out")
     try:
         from walker.plot import plot_clinical, plot_joint_profiles
     except ImportError as exc:
         raise ImportError(f"walker plot is not available: {exc}") from None
-    motion = _make_motion(args)
+    motion = make_motion(args)
     draw = plot_clinical if args.clinical else plot_joint_profiles
     try:
         with _os_errors("--out", out):
             draw(motion, out, overwrite=args.overwrite)
     except ImportError as exc:
         raise ImportError(f"walker plot needs matplotlib: pip install \"walker[plot]\" ({exc})") from None
-    print(f"wrote {out}")
+    if not args.quiet:
+        print(f"wrote {out}")
     return 0
 
 
+def _usd_camera(motion, view: str):
+    """The fixed camera of ``view`` framing the whole walk (640x480, the render default), or None for "none"."""
+    if view == "none":
+        return None
+    from .cameras import view_camera
+
+    return view_camera(motion, motion.n_frames // 2, view, 640, 480, track=False)
+
+
 def _cmd_export(args) -> int:
-    targets = [(flag, value) for flag, value in (("--bvh", args.bvh), ("--csv", args.csv)) if value is not None]
+    outputs = (("--usd", args.usd), ("--bvh", args.bvh), ("--csv", args.csv))
+    targets = [(flag, value) for flag, value in outputs if value is not None]
     if not targets:
-        raise ValueError("give --bvh FILE and/or --csv FILE to say what to export")
+        raise ValueError("give --usd FILE, --bvh FILE and/or --csv FILE to say what to export")
+    if args.camera not in (*_VIEWS, "none"):
+        raise ValueError(f"--camera must be one of {', '.join(_VIEWS)}, none; got {args.camera!r}")
     for flag, value in targets:
         if not value.strip():
             raise ValueError(f"{flag} must name a file, got an empty string")
         _check_new_file(Path(value), args.overwrite, flag)
-    motion = _make_motion(args)
+    if args.usd is not None:
+        from walker.usd import FORMATS
+
+        if Path(args.usd).suffix.lower() not in FORMATS:
+            raise ValueError(f"--usd must end in one of {', '.join(FORMATS)}, got {args.usd!r}")
+    motion = make_motion(args)
     from walker.clinical import write_csv
+
+    from .scene import DEFAULT_COLORS
 
     for flag, value in targets:
         out = Path(value)
         with _os_errors(flag, out):
-            if flag == "--bvh":
+            if flag == "--usd":
+                motion.to_usd(out, overwrite=args.overwrite, camera=_usd_camera(motion, args.camera),
+                              colors=dict(DEFAULT_COLORS))
+            elif flag == "--bvh":
                 motion.to_bvh(out, overwrite=args.overwrite)
             else:
                 write_csv(motion, out, overwrite=args.overwrite)
-        print(f"wrote {out} ({motion.n_frames} frames)")
+        if not args.quiet:
+            print(f"wrote {out} ({motion.n_frames} frames)")
     return 0
 
 
@@ -310,6 +361,9 @@ def main(argv=None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        if args.command is None:  # bare `walker`: the overview, not an error
+            parser.print_help()
+            return 0
         return _COMMANDS[args.command](args)
     except SystemExit as exc:  # --help / --version
         return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_USAGE

@@ -6,7 +6,9 @@ non-uniformly scaled ``to_world`` renders as a round sphere of radius |M e_x|, a
 loses float32 precision at metre-scale semi-axes (Mitsuba 3.9.1 src/shapes/sphere.cpp takes the radius from
 the first column of to_world; src/shapes/ellipsoids.cpp divides by |d| where |d|^2 is needed; both checked in
 ``tests/test_render_regression.py``). Scalar variants intersect spheres in float64, which is why the
-instance route is exact here and why the variant is ``scalar_rgb``, set in :func:`ensure_variant` only.
+instance route is exact here and why the variant is ``scalar_rgb``, named in :data:`VARIANT` only. Each
+function here selects it just for its own duration (:func:`variant_scope`): the caller's Mitsuba variant and
+log level are as they were afterwards.
 
 Sensor, sampler and integrator follow paper Section 5: a pinhole camera, one ray through each pixel centre
 (``stratified`` 1 spp, jitter off, ``box`` filter; deterministic), one point light at the eye, Lambertian
@@ -15,12 +17,14 @@ surfaces, first-order rays plus one shadow ray (``direct``, emitter_samples 1, b
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from .scene import FrameScene
 
-__all__ = ["VARIANT", "ensure_variant", "scene_dict_from", "figure_dict", "figure_shapes", "render_frame",
-           "render_with_segment_ids", "shape_ids", "DIRECT"]
+__all__ = ["VARIANT", "ensure_variant", "variant_scope", "scene_dict_from", "figure_dict", "figure_shapes",
+           "render_frame", "render_with_segment_ids", "shape_ids", "DIRECT"]
 
 #: The default integrator: first-order rays plus one shadow ray to the point light (bsdf_samples 0 gives the
 #: same image with a point light, faster; emitter_samples N > 1 makes it N times too bright,
@@ -32,13 +36,41 @@ VARIANT = "scalar_rgb"
 
 
 def ensure_variant():
-    """Import mitsuba, select ``scalar_rgb`` (if another variant is active) and silence warnings; return ``mi``."""
+    """Import mitsuba, select :data:`VARIANT` and log level Error for good (the whole process); return ``mi``.
+
+    For processes this package owns (the render pool's workers, benchmarks, tests). Library calls use
+    :func:`variant_scope`, which puts the caller's variant and log level back.
+    """
     import mitsuba as mi
 
     if mi.variant() != VARIANT:
         mi.set_variant(VARIANT)
     mi.set_log_level(mi.LogLevel.Error)
     return mi
+
+
+@contextlib.contextmanager
+def variant_scope():
+    """Select :data:`VARIANT` and log level Error inside a ``with`` block (it yields ``mi``), then restore the
+    caller's variant and log level, also when the block raises. Also a decorator: ``@variant_scope()``.
+
+    Mitsuba keeps one variant and one log level per process, so no other thread should use Mitsuba meanwhile.
+    Nested scopes are cheap (nothing is switched when VARIANT is active); a switch costs about 0.4 ms. If no
+    variant was selected before, VARIANT stays selected: Mitsuba 3.9.1 cannot unselect one (which is also why
+    ``mi.variant_context`` is not used: it raises TypeError restoring ``None``).
+    """
+    import mitsuba as mi
+
+    old_variant, old_level = mi.variant(), mi.log_level()
+    if old_variant != VARIANT:
+        mi.set_variant(VARIANT)
+    mi.set_log_level(mi.LogLevel.Error)
+    try:
+        yield mi
+    finally:
+        if old_variant is not None and mi.variant() != old_variant:
+            mi.set_variant(old_variant)
+        mi.set_log_level(old_level)
 
 
 def _transform(mi, M: np.ndarray):
@@ -55,10 +87,11 @@ def shape_ids(scene: FrameScene) -> tuple[str, ...]:
     return keys + (("floor",) if scene.floor is not None else ())
 
 
+@variant_scope()
 def figure_dict(scene: FrameScene) -> dict:
     """The figure as a dict fragment: per segment a ``shapegroup`` ``grp..`` (unit sphere + diffuse) and an
-    ``instance`` ``seg..`` with to_world = [R diag(a) | c] (metres, {W})."""
-    mi = ensure_variant()
+    ``instance`` ``seg..`` with to_world = [R diag(a) | c] (metres, {W}); built like :func:`scene_dict_from`."""
+    import mitsuba as mi
     out = {}
     T = scene.to_world()
     for k, key in enumerate(shape_ids(scene)[:scene.n_shapes]):
@@ -70,16 +103,26 @@ def figure_dict(scene: FrameScene) -> dict:
     return out
 
 
-def scene_dict_from(scene: FrameScene, *, integrator: dict | None = None) -> dict:
-    """A complete ``mi.load_dict`` dict for ``scene``.
+@variant_scope()
+def scene_dict_from(scene: FrameScene, *, integrator: dict | None = None, alpha: bool = False) -> dict:
+    """A complete ``mi.load_dict`` dict for ``scene``, built in :data:`VARIANT` (the caller's variant and log
+    level are left as they were).
+
+    Load and render it in ``scalar_rgb``, e.g. ``with variant_scope() as mi: mi.render(mi.load_dict(d))``:
+    that gives :func:`render_frame`'s image bit for bit. Its transforms are ``mi.ScalarTransform4f``, one type
+    shared by all variants in Mitsuba 3.9.1, so other variants load it too, but render another image:
+    ``scalar_spectral`` upsamples the RGB albedos and light to spectra (every lit pixel changes, by about
+    40 %), ``llvm_ad_rgb`` intersects in float32 (3-7 % of the lit pixels off by more than 1e-3).
 
     Parameters
     ----------
     scene : FrameScene.
     integrator : optional integrator dict replacing the default
         ``{"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}`` (e.g. an ``aov`` wrapper).
+    alpha : film ``pixel_format`` "rgba" instead of "rgb": a 4th channel, 1 where the pixel's ray hits a
+        surface (figure or floor) and 0 where it does not; R, G, B are bit-identical either way.
     """
-    mi = ensure_variant()
+    import mitsuba as mi
     cam = scene.camera
     d = {"type": "scene",
          "integrator": dict(DIRECT) if integrator is None else integrator,
@@ -89,7 +132,7 @@ def scene_dict_from(scene: FrameScene, *, integrator: dict | None = None) -> dic
                                                                up=cam.up.tolist()),
                     "sampler": {"type": "stratified", "sample_count": 1, "jitter": False},
                     "film": {"type": "hdrfilm", "width": int(cam.width), "height": int(cam.height),
-                             "pixel_format": "rgb", "component_format": "float32",
+                             "pixel_format": "rgba" if alpha else "rgb", "component_format": "float32",
                              "rfilter": {"type": "box"}}},
          "light": {"type": "point", "position": scene.light_position.tolist(),
                    "intensity": _rgb(scene.light_intensity)}}
@@ -116,13 +159,20 @@ def figure_shapes(motion, frame: int, **options) -> dict:
     return figure_dict(describe(motion, frame, width=16, height=16, floor=False, **options))
 
 
-def render_frame(scene: FrameScene, *, seed: int = 0) -> np.ndarray:
-    """Render ``scene`` with Mitsuba: linear radiance, (height, width, 3) float32, row 0 = top."""
-    mi = ensure_variant()
-    loaded = mi.load_dict(scene_dict_from(scene))
+@variant_scope()
+def render_frame(scene: FrameScene, *, seed: int = 0, alpha: bool = False) -> np.ndarray:
+    """Render ``scene`` with Mitsuba in :data:`VARIANT`: linear radiance, (height, width, 3) float32, row 0 =
+    top. The caller's Mitsuba variant and log level are left as they were.
+
+    ``alpha=True`` returns (height, width, 4): R, G, B as without it (bit for bit) and the film's alpha, 1
+    where the pixel-centre ray hits the figure or the floor, else 0 (one sample per pixel: exactly 0 or 1).
+    """
+    import mitsuba as mi
+    loaded = mi.load_dict(scene_dict_from(scene, alpha=alpha))
     return np.array(mi.render(loaded, seed=seed), dtype=np.float32)
 
 
+@variant_scope()
 def render_with_segment_ids(scene: FrameScene, *, scene_dict: dict | None = None,
                             seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Radiance (H, W, 3) float32 and segment id (H, W) int32 (k = ``scene.names[k]``, N = floor, -1 miss).
@@ -131,9 +181,9 @@ def render_with_segment_ids(scene: FrameScene, *, scene_dict: dict | None = None
     the radiance is bit-identical to :func:`render_frame`. ``scene_dict`` renders a prebuilt (e.g. modified)
     dict instead of ``scene_dict_from(scene)``; its shapes must keep the ids of :func:`shape_ids`. About 10x
     the cost of a plain render at 640x480 in 3.9.1 (``bench/render.py``); the NumPy reference gives the same ids
-    far cheaper.
+    far cheaper. Renders in :data:`VARIANT`, leaving the caller's variant and log level as they were.
     """
-    mi = ensure_variant()
+    import mitsuba as mi
     d = dict(scene_dict_from(scene) if scene_dict is None else scene_dict)
     d["integrator"] = {"type": "aov", "aovs": "si:shape_index", "img": d.get("integrator", dict(DIRECT))}
     loaded = mi.load_dict(d)

@@ -1,7 +1,9 @@
 """Previews for people to look at: sRGB tone mapping, PNG stills and animated GIFs (Pillow), written atomically.
 
 The renders are linear radiance; previews clip to [0, 1] after an exposure scale and
-apply the sRGB transfer function (IEC 61966-2-1).
+apply the sRGB transfer function (IEC 61966-2-1). GIF animations play in real time: :func:`gif_timing` picks
+the frames and their durations from the frames' times, :func:`write_gif` rounds them to GIF's 10 ms steps
+without drifting.
 """
 
 from __future__ import annotations
@@ -15,7 +17,12 @@ from walker.validation import check_range
 
 from walker.files import write_atomic
 
-__all__ = ["to_srgb8", "write_png", "write_gif"]
+__all__ = ["to_srgb8", "write_png", "write_gif", "gif_timing", "MIN_DELAY_MS"]
+
+#: The shortest GIF frame delay that viewers play as written: browsers show a delay of 0 or 10 ms for 100 ms
+#: (Firefox image/FrameTimeout.h: 0-10 ms becomes 100 ms; WebKit's and Chromium's
+#: ImageSource::frameDurationAtIndex: under 11 ms becomes 100 ms, "We follow Firefox's behavior").
+MIN_DELAY_MS = 20
 
 
 def to_srgb8(rgb, exposure: float = 1.0) -> np.ndarray:
@@ -40,32 +47,87 @@ def to_srgb8(rgb, exposure: float = 1.0) -> np.ndarray:
     return np.round(srgb * np.float32(255.0)).astype(np.uint8)
 
 
-def _as_uint8(image, name: str) -> np.ndarray:
+def _as_uint8(image, name: str, channels: tuple[int, ...] = (3,)) -> np.ndarray:
     a = np.asarray(image)
-    if a.ndim != 3 or a.shape[-1] != 3:
-        raise ValueError(f"{name} must have shape (H, W, 3), got {a.shape}")
-    return np.ascontiguousarray(a if a.dtype == np.uint8 else to_srgb8(a))
+    if a.ndim != 3 or a.shape[-1] not in channels:
+        raise ValueError(f"{name} must have shape (H, W, {' or '.join(map(str, channels))}), got {a.shape}")
+    if a.dtype == np.uint8:
+        return np.ascontiguousarray(a)
+    if a.shape[-1] == 3:
+        return to_srgb8(a)
+    alpha = np.clip(a[..., 3:].astype(np.float32), 0.0, 1.0)
+    # EXR colour is premultiplied by alpha, PNG's is not: divide where a pixel is partly covered
+    straight = np.where(alpha > 0, a[..., :3] / np.maximum(alpha, np.float32(1e-12)), 0.0)
+    a8 = np.round(alpha * np.float32(255.0)).astype(np.uint8)
+    return np.ascontiguousarray(np.concatenate([to_srgb8(straight), a8], axis=-1))
 
 
 def write_png(path, image, *, overwrite: bool = False) -> Path:
-    """Write an (H, W, 3) image as PNG; float input is linear radiance and gets ``to_srgb8``, uint8 is kept.
+    """Write an (H, W, 3) or (H, W, 4) image as an 8-bit sRGB PNG (RGB or RGBA): float input is linear
+    radiance (premultiplied by its alpha, as in the EXR frames) and gets ``to_srgb8``; uint8 is kept.
 
     Raises FileExistsError unless ``overwrite`` when ``path`` exists.
     """
     from PIL import Image
 
-    img = Image.fromarray(_as_uint8(image, "image"), mode="RGB")
+    pixels = _as_uint8(image, "image", (3, 4))
+    img = Image.fromarray(pixels, mode="RGBA" if pixels.shape[-1] == 4 else "RGB")
     return write_atomic(path, lambda f: img.save(f, format="PNG"), overwrite=overwrite)
 
 
-def write_gif(path, images: Sequence, *, fps: float = 25.0, max_width: int | None = 320,
-              overwrite: bool = False) -> Path:
+def gif_timing(times_s, *, max_frames: int | None = None, fps: float | None = None) -> tuple[int, list[float]]:
+    """Which frames of a sequence go into a GIF and how long each shows, for playback in real time.
+
+    Parameters
+    ----------
+    times_s : (N,) increasing times of the sequence's frames, seconds.
+    max_frames : most frames in the GIF; None = no limit.
+    fps : instead of the times, a given GIF frame rate: every GIF frame shows 1000 / fps ms (at least
+        :data:`MIN_DELAY_MS`, so above 50 fps it plays at 50).
+
+    Returns
+    -------
+    (step, durations_ms): the GIF holds frames 0, step, 2 step, ... of the sequence, frame k showing for
+    durations_ms[k] = the time to the next one (the last: as long as the one before it). step is the smallest
+    that keeps at most ``max_frames`` frames and, from the times, every duration >= :data:`MIN_DELAY_MS`:
+    frames denser than 50 per second are dropped rather than shown too long.
+    """
+    t = np.asarray(times_s, dtype=np.float64).reshape(-1)
+    n = len(t)
+    if n < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ValueError(f"times_s must be at least one finite, increasing time, got {n} values")
+    step = 1 if max_frames is None else max(1, -(-n // int(max_frames)))
+    if fps is not None:
+        fps = check_range(fps, 0.0, np.inf, "fps", lo_open=True)
+        return step, [max(float(MIN_DELAY_MS), 1000.0 / fps)] * len(range(0, n, step))
+    while len(t[::step]) > 1 and 1000.0 * np.diff(t[::step]).min() < MIN_DELAY_MS - 1e-6:
+        step += 1
+    d = (1000.0 * np.diff(t[::step])).tolist()
+    return step, d + [d[-1] if d else 100.0]
+
+
+def _delays_ms(durations_ms) -> list[int]:
+    """Durations rounded to GIF's 10 ms steps with error diffusion: frame k starts at the sum of the durations
+    before it rounded to 10 ms (so within 5 ms of it, and the total too). Durations of at least 20 ms give
+    delays of at least 20 ms (exactly so, also where float rounding of the sums would say otherwise)."""
+    ends_cs = np.floor(np.cumsum(np.r_[0.0, np.asarray(durations_ms, dtype=np.float64)]) / 10.0 + 0.5)
+    two_k = 2 * np.arange(len(ends_cs))
+    ends_cs = np.maximum.accumulate(ends_cs - two_k) + two_k
+    return (10 * np.diff(ends_cs).astype(np.int64)).tolist()
+
+
+def write_gif(path, images: Sequence, *, fps: float = 25.0, durations_ms: Sequence[float] | None = None,
+              max_width: int | None = 320, overwrite: bool = False) -> Path:
     """Write an animated, looping GIF of a sequence of (H, W, 3) images (float = linear, or uint8).
 
     Parameters
     ----------
     images : at least one image, all the same size.
-    fps : frames per second, in (0, 100]; GIF stores delays in 10 ms steps.
+    fps : frames per second, in (0, 100], unless ``durations_ms`` is given; above 50 it plays at 50 (every
+        frame shows at least :data:`MIN_DELAY_MS`).
+    durations_ms : how long each image shows, ms (one per image, each >= :data:`MIN_DELAY_MS`), e.g. from
+        :func:`gif_timing`. GIF stores delays in 10 ms steps; they are rounded with error diffusion, so each
+        frame starts within 5 ms of the sum of the durations before it and the total is off by at most 5 ms.
     max_width : downscale (keeping the aspect) when wider than this many pixels; None keeps the size.
     """
     from PIL import Image
@@ -73,6 +135,13 @@ def write_gif(path, images: Sequence, *, fps: float = 25.0, max_width: int | Non
     fps = check_range(fps, 0.0, 100.0, "fps", lo_open=True)
     if len(images) < 1:
         raise ValueError("images must hold at least one image, got 0")
+    if durations_ms is None:
+        durations_ms = [max(float(MIN_DELAY_MS), 1000.0 / fps)] * len(images)
+    durations = np.asarray(durations_ms, dtype=np.float64)
+    if durations.shape != (len(images),) or not np.all(durations >= MIN_DELAY_MS - 1e-6):
+        shortest = f", the shortest {durations.min():g} ms" if durations.size else ""
+        raise ValueError(f"durations_ms must hold one duration >= {MIN_DELAY_MS} ms per image ({len(images)}), "
+                         f"got {durations.size}{shortest}")
     frames = [_as_uint8(im, f"images[{k}]") for k, im in enumerate(images)]
     if any(f.shape != frames[0].shape for f in frames):
         raise ValueError("images must all have the same shape")
@@ -88,10 +157,10 @@ def write_gif(path, images: Sequence, *, fps: float = 25.0, max_width: int | Non
     sample = np.concatenate([np.asarray(rgb[k]) for k in picks], axis=0)
     palette = Image.fromarray(sample, mode="RGB").quantize(colors=255, method=Image.Quantize.MEDIANCUT)
     pil = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in rgb]
-    duration_ms = max(10, int(round(1000.0 / fps / 10.0)) * 10)
+    delays = _delays_ms(durations)
 
     def save(f):
-        pil[0].save(f, format="GIF", save_all=True, append_images=pil[1:], duration=duration_ms, loop=0,
+        pil[0].save(f, format="GIF", save_all=True, append_images=pil[1:], duration=delays, loop=0,
                     optimize=False)
 
     return write_atomic(path, save, overwrite=overwrite)

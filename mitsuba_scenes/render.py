@@ -10,7 +10,7 @@ about ten times a direct render in 3.9.1 (it runs the inner integrator twice and
 src/integrators/aov.cpp; numbers in ``bench/render.py``).
 
 Outputs in ``out_dir``: ``frame_0000.exr`` ... (named by the motion frame index), ``preview.png`` (the middle
-frame, sRGB), ``sequence.gif`` (all frames, animated) and ``strobe.png`` (several poses of the walk in one
+frame, sRGB), ``sequence.gif`` (the frames, animated in real time) and ``strobe.png`` (several poses of the walk in one
 image, seen by one fixed camera, as in the paper's Figures 11-12).
 """
 
@@ -20,33 +20,31 @@ import dataclasses
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
-from walker.files import check_target
 from walker.validation import check_int, check_range
 
-from .exr import camera_attributes, check_compression, write_exr
-from .preview import to_srgb8, write_gif, write_png
+from . import _spawn
+from ._spawn import MainGuardError
+from .exr import (camera_attributes, check_compression, check_far_depth, check_layout, expected_frame_bytes,
+                  frames_per_second, write_exr)
+from .outputs import PREVIEW_NAMES, check_out_dir, frame_filename, plan_outputs
+from .preview import gif_timing, to_srgb8, write_gif, write_png
 from .scene import FrameScene, describe
 from .strobe import held_frames, strobe_frames, strobe_scene, strobe_view
 from .sweeps import Sweep, load_sweep
 
 __all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES", "GIF_MAX_WIDTH", "GIF_MAX_FRAMES",
-           "default_workers", "aux_channels"]
-
-#: File names of the previews written next to the frames.
-PREVIEW_NAMES: Mapping[str, str] = MappingProxyType({"preview": "preview.png", "gif": "sequence.gif",
-                                                    "strobe": "strobe.png"})
+           "default_workers", "aux_channels", "MainGuardError"]
 
 #: Largest width of the GIF frames: wider frames are box-averaged by an integer factor (aspect kept), so
 #: the animation stays small and quick to encode.
 GIF_MAX_WIDTH = 320
 
-#: Most frames in the GIF: longer sequences keep every k-th frame (and play at 1/k of the frame rate, so the
+#: Most frames in the GIF: longer sequences keep every k-th frame (each shown until the next one's time, so the
 #: animation still runs in real time), which bounds the preview's memory and size.
 GIF_MAX_FRAMES = 250
 
@@ -54,11 +52,6 @@ GIF_MAX_FRAMES = 250
 #: the 2-core machine (ZIP, previews on): starting 2 spawn workers costs ~0.4 s; 640x480: 16 frames 1.6 s
 #: in-process vs 1.8 s pooled, 32 frames 3.3 vs 3.0 s, 100 frames 8.9 vs 7.9 s; 320x240, 32 frames: 1.2 vs 1.1 s.
 _POOL_MIN_WORK = 30 * 640 * 480
-
-
-def frame_filename(frame: int, n_frames: int) -> str:
-    """``frame_0007.exr``: the motion frame index, zero-padded to at least 4 digits."""
-    return f"frame_{frame:0{max(4, len(str(n_frames - 1)))}d}.exr"
 
 
 def default_workers(n_frames: int, width: int, height: int) -> int:
@@ -116,14 +109,26 @@ class _Job:
     thumb_factor: int | None
     compression: str
     keep_full: bool
+    half: bool = False
+    far_depth: float | None = None
+    cryptomatte: bool = False
+    layout: str = "standard"
+    exr: bool = True
+    png_path: str | None = None
 
 
 @dataclasses.dataclass(frozen=True)
 class _Result:
-    path: str
+    path: str | None  # the EXR (None when only a PNG is written)
     thumb: np.ndarray | None
     full: np.ndarray | None
     seconds: dict
+    png_path: str | None = None
+
+    @property
+    def files(self) -> list[Path]:
+        """The frame's files: its EXR and/or PNG."""
+        return [Path(p) for p in (self.path, self.png_path) if p is not None]
 
 
 def _init_worker() -> None:
@@ -153,28 +158,36 @@ def _render_job(job: _Job) -> _Result:
     from .mitsuba import render_frame
 
     t0 = time.perf_counter()
-    rgb = render_frame(job.scene)
+    rgba = render_frame(job.scene, alpha=True)  # R, G, B bit-identical to an RGB film; A = ray hit 1 / miss 0
+    rgb = rgba[..., :3]
     t1 = time.perf_counter()
-    aux = aux_channels(job.scene, job.depth, job.segment_ids)
+    aux = aux_channels(job.scene, job.depth, job.segment_ids or job.cryptomatte)
     t2 = time.perf_counter()
-    write_exr(job.path, rgb, depth=aux.get("depth"), segment_id=aux.get("segment_id"),
-              attributes=job.attributes, overwrite=job.overwrite, compression=job.compression)
+    ids = aux.get("segment_id")
+    names = [*job.scene.names, *(["floor"] if job.scene.floor is not None else [])]
+    if job.exr:
+        write_exr(job.path, rgba, depth=aux.get("depth"), segment_id=ids if job.segment_ids else None,
+                  cryptomatte=(ids, names) if job.cryptomatte else None, attributes=job.attributes,
+                  overwrite=job.overwrite, compression=job.compression, half=job.half, far_depth=job.far_depth,
+                  layout=job.layout)
+    if job.png_path is not None:
+        write_png(job.png_path, rgba, overwrite=job.overwrite)
     t3 = time.perf_counter()
     full = to_srgb8(rgb) if job.keep_full else None
     thumb = None if job.thumb_factor is None else to_srgb8(_box_downscale(rgb, job.thumb_factor))
     t4 = time.perf_counter()
-    return _Result(job.path, thumb, full, {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3})
+    return _Result(job.path if job.exr else None, thumb, full,
+                   {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3}, job.png_path)
 
 
 def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, bar) -> np.ndarray | None:
     """Render ``jobs`` in a spawn pool, filling ``results`` in place; return the strobe image (or None).
 
     On the first failure the queued jobs are cancelled; jobs that still finished are recorded in
-    ``results`` (so the caller can remove their files) before the error propagates.
+    ``results`` (so the caller can remove their files) before the error propagates. Workers that could not
+    start because they re-ran the caller's unguarded script turn the BrokenProcessPool into a MainGuardError.
     """
-    import multiprocessing
-
-    ctx = multiprocessing.get_context("spawn")
+    ctx = _spawn.RecordingSpawnContext()
     pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx, initializer=_init_worker)
     futures = {}
     try:
@@ -185,11 +198,13 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
             if bar is not None:
                 bar.update(1)
         return None if strobe_future is None else strobe_future.result()
-    except BaseException:
+    except BaseException as exc:
         pool.shutdown(wait=True, cancel_futures=True)
         for fut, k in futures.items():
             if fut.done() and not fut.cancelled() and fut.exception() is None:
                 results[k] = fut.result()
+        if isinstance(exc, BrokenProcessPool) and (error := _spawn.unguarded_main_error(ctx, workers)):
+            raise error from exc
         raise
     finally:
         pool.shutdown(wait=True)
@@ -224,52 +239,41 @@ def _resolve_frames(motion, view, frames) -> tuple[list[int], list]:
     return idx, [(view, {}, None)] * len(idx)
 
 
-def _check_out_dir(out_dir) -> Path:
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"out_dir {str(out)!r} exists and is not a folder")
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise PermissionError(f"out_dir {str(out)!r} is not writable (folder {str(probe)!r})")
-    return out
-
-
 def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 480, frames=None, *,
                     workers: int | None = None, depth: bool = False, segment_ids: bool = False,
                     overwrite: bool = False, preview: bool = True, progress: bool = True, floor: bool = True,
-                    strobe_poses: int = 6, gif_fps: float | None = None, compression: str = "zip",
-                    timings: dict | None = None, **options) -> list[Path]:
-    """Render frames of ``motion`` to EXR files in ``out_dir`` (created if missing), plus previews.
+                    strobe_poses: int = 6, gif_fps: float | None = None, compression: str = "zip", half: bool = False,
+                    far_depth: float | None = None, cryptomatte: bool = False, layout: str = "standard",
+                    owner: str | None = None, exr: bool = True, png: bool = False, timings: dict | None = None,
+                    **options) -> list[Path]:
+    """Render frames of ``motion`` to RGBA EXR files in ``out_dir`` (created if missing), plus previews.
 
     Parameters
     ----------
     motion : walker.Motion
     out_dir : output folder (str or Path); its nearest existing ancestor must be writable.
-    view : "45", "side", "front", a ``scene.Camera``, ``(eye, target, up, fov_deg)``, a ``sweeps.Sweep`` or
-        the ``pathlib.Path`` of a sweep TOML file.
+    view : "45", "side", "front", a ``scene.Camera``, ``(eye, target, up, fov_deg)``, a ``Sweep`` or its TOML Path.
     width, height : image size in pixels, in [1, 16384].
     frames : motion frame indices to render (distinct); None = every frame (a sweep: as many as it covers).
-    workers : processes rendering frames; None picks the fastest for this machine (``default_workers``);
-        1 renders in this process; N > 1 uses a spawn pool with one drjit thread per worker.
-    depth, segment_ids : add the 'Z' (float32 metres along the optical axis, inf = no hit) and 'segment_id'
-        (uint32: 0 background, k + 1 segment k, N + 1 floor) channels, from the analytic NumPy tracer.
+    workers : processes: None picks the fastest here (``default_workers``), 1 renders in this process, N a spawn pool.
+    depth, segment_ids : add the 'depth.Z' (float32 metres along the optical axis, inf = no hit) and
+        'IndexOB.X' (uint32: 0 background, k + 1 segment k, N + 1 floor) channels, from the analytic tracer.
     overwrite : replace existing files; otherwise an existing output raises FileExistsError before rendering.
     preview : also write ``preview.png``, ``sequence.gif`` and ``strobe.png`` (``PREVIEW_NAMES``).
-    progress : show a tqdm progress bar (on stderr).
-    floor : include the floor plane.
+    progress, floor : show a tqdm progress bar (on stderr); include the floor plane (else alpha is the figure's).
     strobe_poses : poses in the stroboscopic still, >= 1.
-    gif_fps : GIF frame rate; None = the motion's frame rate (over the GIF's frame step), capped to [1, 50].
-        The GIF holds at most ``GIF_MAX_FRAMES`` frames (every k-th frame of a longer sequence).
-    compression : EXR compression, a key of ``exr.COMPRESSIONS`` ("zip" default; "zstd" is ~3x faster to
-        write and smaller, but needs OpenEXR >= 3.4 to read).
+    gif_fps : None: the GIF plays in real time (the motion's frame times in 10 ms steps without drift; every k-th
+        frame kept so they are >= 20 ms apart and <= ``GIF_MAX_FRAMES``); a number: its frame rate (<= 50).
+    compression : a key of ``exr.COMPRESSIONS`` ("zip" default; "zstd": ~3x faster, smaller, OpenEXR >= 3.4).
+    half, far_depth, cryptomatte, layout, owner : as ``exr.write_exr``: half-float colour; the depth where nothing
+        is hit (None: inf); a Cryptomatte of segments and floor; ``exr.LAYOUTS`` names; the ``owner`` (None: none).
+    exr, png : write the EXR frames; also (or instead) an 8-bit sRGB RGBA PNG per frame (``frame_0000.png``).
     timings : if a dict is given, it is filled with seconds spent per stage (for ``bench/render.py``).
     **options : ``scene.describe`` options (colors, light_intensity, track, distance_m, fov_deg, ...).
 
     Returns
     -------
-    The files written: the EXR frames in order, then the previews (if any).
+    The files written: per frame its EXR and/or PNG, in order, then the previews (if any).
 
     Raises
     ------
@@ -281,9 +285,13 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     if isinstance(view, Path):
         view = load_sweep(view)
     _check_flags(depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview, progress=progress,
-                 floor=floor)
-    width, height, strobe_poses, gif_fps = _check_numbers(width, height, strobe_poses, gif_fps, compression)
-    out = _check_out_dir(out_dir)
+                 floor=floor, exr=exr, png=png)
+    if not (exr or png):
+        raise ValueError("exr and png must not both be False (nothing would be written)")
+    exr_opts = dict(half=half, far_depth=far_depth, cryptomatte=cryptomatte, layout=layout, owner=owner)
+    width, height, strobe_poses, gif_fps = _check_numbers(width, height, strobe_poses, gif_fps, compression,
+                                                          **exr_opts)
+    out = check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
     workers = check_int(default_workers(len(idx), width, height) if workers is None else workers, 1, "workers", 64)
     scenes = _describe_frames(motion, idx, per_frame, width, height, floor, options)
@@ -294,33 +302,58 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
                               width, height, floor, **options)
     t_describe = time.perf_counter()
 
-    paths, previews, existing = _plan_outputs(out, motion, idx, preview, overwrite)
-    gif_step = -(-len(idx) // GIF_MAX_FRAMES)
-    gif_fps = _gif_fps(motion, gif_step) if gif_fps is None else gif_fps
+    paths, previews, existing = plan_outputs(out, motion, idx, preview, overwrite, exr, png)
+    gif_step, gif_durations = _gif_timing(motion, idx, gif_fps)
     jobs = _make_jobs(motion, scenes, paths, gif_step, depth=depth, segment_ids=segment_ids, overwrite=overwrite,
-                      compression=compression, preview=preview)
+                      compression=compression, preview=preview, **exr_opts)
+    label = f"render {out}" + (_size_note(len(jobs), width, height, depth, segment_ids, compression, exr_opts)
+                               if exr else "")
+    results, written, t_render = _execute(jobs, strobe, workers, progress, label, previews,
+                                          (gif_step, gif_durations), overwrite, existing)
+    if timings is not None:
+        _fill_timings(timings, results, workers, t_start, t_describe, t_render)
+    return [p for r in results for p in r.files] + written
+
+
+def _size_note(n_frames: int, width: int, height: int, depth: bool, segment_ids: bool, compression: str,
+               exr_opts: dict) -> str:
+    """`` (EXR up to ~230 MB)``: the expected size of the frames (``exr.expected_frame_bytes``, an upper
+    estimate), shown in the progress bar before the first frame renders."""
+    size = n_frames * expected_frame_bytes(width, height, half=exr_opts["half"], depth=depth, segment_ids=segment_ids,
+                                           cryptomatte=exr_opts["cryptomatte"], compression=compression)
+    return f" (EXR up to ~{size / 1e6:,.0f} MB)" if size >= 10e6 else f" (EXR up to ~{size / 1e6:.1f} MB)"
+
+
+def _execute(jobs, strobe, workers, progress, label, previews, gif, overwrite, existing):
+    """Render the jobs and write the previews: (results, preview files written, time the frames were done). On
+    any failure or interruption the files this call created are removed; a file it replaced (overwrite=True)
+    is complete and stays."""
     results: list[_Result | None] = [None] * len(jobs)
     written: list[Path] = []
     try:
-        strobe_rgb = _run(jobs, strobe, workers, results, progress, f"render {out}")
+        strobe_rgb = _run(jobs, strobe, workers, results, progress, label)
         t_render = time.perf_counter()
-        if preview:
-            _write_previews(previews, results, strobe_rgb, gif_step, gif_fps, overwrite, written)
+        if previews:
+            _write_previews(previews, results, strobe_rgb, *gif, overwrite, written)
     except BaseException:
-        # remove the files this call created; a file it replaced (overwrite=True) is complete and stays
         before = set(existing)
-        for p in [Path(r.path) for r in results if r is not None] + written:
+        for p in [p for r in results if r is not None for p in r.files] + written:
             if p not in before:
                 p.unlink(missing_ok=True)
         raise
-    if timings is not None:
-        _fill_timings(timings, results, workers, t_start, t_describe, t_render)
-    return [Path(r.path) for r in results] + written
+    return results, written, t_render
 
 
-def _check_numbers(width, height, strobe_poses, gif_fps, compression):
-    """(width, height, strobe poses, GIF fps or None) of :func:`render_sequence`, checked."""
+def _check_numbers(width, height, strobe_poses, gif_fps, compression, *, half=False, far_depth=None,
+                   layout="standard", cryptomatte=False, owner=None):
+    """(width, height, strobe poses, GIF fps or None) of :func:`render_sequence`, checked with its EXR
+    options."""
     check_compression(compression)
+    check_layout(layout)
+    check_far_depth(far_depth)
+    _check_flags(half=half, cryptomatte=cryptomatte)
+    if owner is not None and not isinstance(owner, str):
+        raise ValueError(f"owner must be a string or None, got {owner!r}")
     return (check_int(width, 1, "width", 16384), check_int(height, 1, "height", 16384),
             check_int(strobe_poses, 1, "strobe_poses"),
             None if gif_fps is None else check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True))
@@ -332,10 +365,14 @@ def _check_flags(**flags) -> None:
             raise ValueError(f"{name} must be True or False, got {flag!r}")
 
 
-def _gif_fps(motion, gif_step: int) -> float:
-    """The motion's frame rate over the GIF's frame step, in [1, 50] (25 for a single frame)."""
-    dt = float(np.median(np.diff(motion.times))) * gif_step if motion.n_frames > 1 else 0.0
-    return min(50.0, max(1.0, 1.0 / dt)) if dt > 0 else 25.0
+def _gif_timing(motion, idx: list[int], gif_fps: float | None) -> tuple[int, list[float]]:
+    """(GIF frame step, each GIF frame's duration in ms) from the motion times of the frames ``idx``
+    (``preview.gif_timing``); frames out of time order (e.g. ``frames=[3, 0]``) count as spaced by the
+    motion's median frame interval."""
+    times = np.asarray(motion.times, dtype=np.float64)[idx]
+    if len(idx) > 1 and np.any(np.diff(times) <= 0):
+        times = np.arange(len(idx)) * float(np.median(np.diff(motion.times)))
+    return gif_timing(times, max_frames=GIF_MAX_FRAMES, fps=gif_fps)
 
 
 def _describe_frames(motion, idx, per_frame, width, height, floor, options) -> list[FrameScene]:
@@ -351,44 +388,37 @@ def _describe_frames(motion, idx, per_frame, width, height, floor, options) -> l
     return scenes
 
 
-def _plan_outputs(out: Path, motion, idx, preview: bool, overwrite: bool):
-    """(frame paths, preview paths by kind, the outputs that exist already), checked before anything renders;
-    creates ``out``."""
-    paths = [out / frame_filename(f, motion.n_frames) for f in idx]
-    previews = {k: out / name for k, name in PREVIEW_NAMES.items()} if preview else {}
-    existing = [p for p in [*paths, *previews.values()] if p.exists()]
-    if existing and not overwrite:
-        more = f" and {len(existing) - 1} more" if len(existing) > 1 else ""
-        raise FileExistsError(f"{str(existing[0])!r}{more} already exist(s); pass overwrite=True "
-                              "(CLI: --overwrite) to replace")
-    out.mkdir(parents=True, exist_ok=True)
-    for p in [*paths, *previews.values()]:
-        check_target(p, overwrite)
-    return paths, previews, existing
-
-
 def _make_jobs(motion, scenes, paths, gif_step: int, *, depth, segment_ids, overwrite, compression,
-               preview) -> list[_Job]:
+               preview, half=False, far_depth=None, cryptomatte=False, layout="standard", owner=None) -> list[_Job]:
     """One job per frame: where to write it, its header attributes and which previews it feeds."""
     import walker
 
     width, height = scenes[0].camera.width, scenes[0].camera.height
-    base_attrs = {"walker_version": str(getattr(walker, "__version__", "unknown")), "motion_frames": motion.n_frames}
+    version = str(getattr(walker, "__version__", "unknown"))
+    base_attrs = {"walker_version": version, "motion_frames": motion.n_frames}
+    fps = frames_per_second(motion.times, (getattr(motion, "meta", None) or {}).get("fps"))
+    base_attrs.update({} if fps is None else {"framesPerSecond": fps}, **({} if owner is None else {"owner": owner}))
     if segment_ids:
         base_attrs["segment_names"] = [*scenes[0].names, "floor"]
     thumb_factor = min(-(-width // GIF_MAX_WIDTH), height) if preview else None
     mid = len(scenes) // 2
     return [_Job(fs, str(p), {**base_attrs, "frame": fs.frame, "time_s": float(fs.time_s), "view": fs.view,
+                              "comments": f"walker {version}: view {fs.view}, frame {fs.frame} of "
+                                          f"{motion.n_frames}, t = {fs.time_s:.4f} s",
                               **camera_attributes(fs.camera)},
                  depth, segment_ids, overwrite, thumb_factor if k % gif_step == 0 else None, compression,
-                 preview and k == mid)
-            for k, (fs, p) in enumerate(zip(scenes, paths))]
+                 preview and k == mid, half, check_far_depth(far_depth), cryptomatte, layout, exr,
+                 None if png is None else str(png))
+            for k, (fs, (p, exr, png)) in enumerate(zip(scenes, paths))]
 
 
 def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, progress: bool,
          label: str) -> np.ndarray | None:
     """Render ``jobs`` (filling ``results`` in place) and the strobe scene, in this process or a pool, with
-    an optional progress bar; return the strobe image (or None)."""
+    an optional progress bar; return the strobe image (or None). In this process, the caller's Mitsuba
+    variant and log level are restored afterwards."""
+    if workers > 1:
+        _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports
     bar = None
     if progress:
         from tqdm import tqdm
@@ -399,17 +429,17 @@ def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: lis
             return _run_pool(jobs, strobe, workers, results, bar)
         import OpenEXR
 
-        from .mitsuba import ensure_variant
+        from .mitsuba import variant_scope
 
-        ensure_variant()
         exr_threads = OpenEXR.global_thread_count()
         OpenEXR.set_global_thread_count(os.cpu_count() or 1)  # ZIP-compress line blocks in parallel
         try:
-            for k, job in enumerate(jobs):
-                results[k] = _render_job(job)
-                if bar is not None:
-                    bar.update(1)
-            return None if strobe is None else _render_strobe(strobe)
+            with variant_scope():  # one switch for the whole sequence, not one per frame
+                for k, job in enumerate(jobs):
+                    results[k] = _render_job(job)
+                    if bar is not None:
+                        bar.update(1)
+                return None if strobe is None else _render_strobe(strobe)
         finally:
             OpenEXR.set_global_thread_count(exr_threads)
     finally:
@@ -417,12 +447,13 @@ def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: lis
             bar.close()
 
 
-def _write_previews(previews, results, strobe_rgb, gif_step, gif_fps, overwrite, written: list) -> None:
-    """preview.png (the middle frame), sequence.gif (every ``gif_step``-th frame) and strobe.png, appended to
-    ``written`` as each is finished."""
+def _write_previews(previews, results, strobe_rgb, gif_step, gif_durations, overwrite, written: list) -> None:
+    """preview.png (the middle frame), sequence.gif (every ``gif_step``-th frame, each shown for its
+    ``gif_durations`` ms) and strobe.png, appended to ``written`` as each is finished."""
     written.append(write_png(previews["preview"], results[len(results) // 2].full, overwrite=overwrite))
     thumbs = [r.thumb for r in results[::gif_step]]
-    written.append(write_gif(previews["gif"], thumbs, fps=gif_fps, max_width=None, overwrite=overwrite))
+    written.append(write_gif(previews["gif"], thumbs, durations_ms=gif_durations, max_width=None,
+                             overwrite=overwrite))
     written.append(write_png(previews["strobe"], strobe_rgb, overwrite=overwrite))
 
 

@@ -90,9 +90,18 @@ def test_the_cycle_finder_sees_a_cycle():
     assert _cycles({"a": {"b"}, "b": set()}) == []
 
 
+def test_nothing_imports_the_entry_point():
+    for name, path in MODULES.items():
+        assert not set(ENTRY_POINTS) & _imports(name, path), name
+
+
+#: ``python -m walker`` runs the command line, which lives with the renderer; nothing imports this module.
+ENTRY_POINTS = ("walker.__main__",)
+
+
 def test_walker_does_not_import_the_renderer_side():
     for name, path in MODULES.items():
-        if name.startswith("walker"):
+        if name.startswith("walker") and name not in ENTRY_POINTS:
             bad = {d for d in _imports(name, path) if d.startswith("mitsuba_scenes")}
             assert not bad, (name, bad)
 

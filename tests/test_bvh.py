@@ -410,3 +410,16 @@ def test_real_walk_exports_and_reads_back(tmp_path):
         for j, _, _ in root.layout():
             ref = want[f, SEGMENTS.index(j.Name)]
             assert np.abs(np.array(j.PositionWorld) - ref).max() <= 1e-6 + 8 * EPS32 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize("fps, line", [(24.0, "Frame Time: 0.041666667"), (30.0, "Frame Time: 0.033333333"),
+                                       (25.0, "Frame Time: 0.040000000")])
+def test_a_walk_at_a_frame_rate_exports_that_frame_time(fps, line):
+    """walk(fps=...) frames are k / fps seconds, so the BVH plays at that rate in Blender or MotionBuilder
+    (which read the frame rate as 1 / Frame Time)."""
+    from walker import HumanModel, walk
+
+    m = walk(HumanModel(1.75), 1.3, 2, fps=fps)
+    text = bvh_text(m)
+    assert line in text.splitlines()
+    assert float(line.split(":")[1]) == pytest.approx(1.0 / fps, abs=5e-10)  # exact to the 9 decimals written

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
 import pytest
 
 from mitsuba_scenes.cli import main, parse_size
@@ -20,6 +21,28 @@ def _one_error_line(capsys, *needles):
     for n in needles:
         assert n in lines[0], lines[0]
     return lines[0]
+
+
+def test_bare_walker_prints_the_overview_and_version(capsys):
+    """`walker` alone shows the help (exit 0), `walker --version` the versions of walker and its renderer."""
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert "usage: walker" in out and "render" in out and "export" in out
+    assert main(["--version"]) == 0
+    out = capsys.readouterr().out
+    from importlib import metadata
+
+    assert out.startswith(f"walker {metadata.version('walker')} (mitsuba {metadata.version('mitsuba')}")
+
+
+def test_python_dash_m_walker_runs_the_command_line():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "walker", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.startswith("walker "), r.stderr
+    r = subprocess.run([sys.executable, "-m", "walker", "render", "--size", "bad"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.startswith("walker: error: --size"), r.stderr
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["render", "--help"], ["sweep", "--help"], ["plot", "--help"],
@@ -75,8 +98,26 @@ def test_sweep_command_renders_the_shots(tmp_path):
     (["render", "--speed", "fast"], ["--speed", "invalid float value"]),
     (["render", "--frobnicate"], ["unrecognized arguments: --frobnicate"]),
     (["dance"], ["invalid choice: 'dance'"]),
-    ([], ["the following arguments are required"]),
     (["export"], ["--bvh"]),
+    (["render", "--fps", "0.5"], ["--fps must be in [1, 1000] frames per second"]),
+    (["render", "--fps", "30", "--samples-per-step", "10"], ["give --fps", "or --samples-per-step", "not both"]),
+    (["render", "--waypoints", "0,0 4"], ["--waypoints must be"]),
+    (["render", "--waypoints", "0,0"], ["--waypoints must be at least two finite points"]),
+    (["render", "--waypoints", "0,0 4,0 6,3", "--speeds", "1.3,1,1"], ["--speeds must give one speed or one per "
+                                                                      "segment (2"]),
+    (["render", "--waypoints", "0,0 4,0", "--speeds", "9"], ["--speeds: path speeds must be in ["]),
+    (["render", "--speeds", "1.3"], ["--speeds needs --waypoints"]),
+    (["render", "--frames", "1:2:0"], ["--frames must be START:STOP:STEP"]),
+    (["render", "--frames", "a:b"], ["--frames must be START:STOP:STEP"]),
+    (["render", "--frames", "5000:"], ["--frames '5000:' selects no frame of the walk's"]),
+    (["render", "--motion", "missing.npz"], ["--motion 'missing.npz': no such file"]),
+    (["render", "--layout", "nuke"], ["--layout must be one of standard, blender", "'nuke'"]),
+    (["render", "--far-depth", "-1"], ["--far-depth must be a finite depth > 0 in metres"]),
+    (["render", "--far-depth", "inf"], ["--far-depth must be a finite depth > 0 in metres"]),
+    (["render", "--no-exr"], ["--no-exr needs --png"]),
+    (["render", "--png", "--no-exr", "--half", "--depth"], ["--half, --depth only apply to EXR frames"]),
+    (["export", "--bvh", "w.bvh", "--motion", "w.npz", "--speed", "1.1"], ["--motion renders a saved walk",
+                                                                          "leave out --speed"]),
 ])
 def test_bad_input_gives_one_line_and_exit_2(argv, needles, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -166,13 +207,19 @@ def test_parse_size():
 
 
 def test_quick_start_defaults():
-    """`walker render --out frames/` alone: a short walk (4 steps x 25 frames) at 640x480, view 45, previews."""
+    """`walker render --out frames/` alone: a short walk (4 steps at 1.3 m/s, 1.75 m, 30 frames per second) at
+    640x480, view 45, previews."""
     from mitsuba_scenes.cli import build_parser
+    from mitsuba_scenes.cli_walk import make_motion
 
     a = build_parser().parse_args(["render", "--out", "frames/"])
-    assert (a.size, a.view, a.steps, a.samples_per_step, a.speed, a.height_m) == ("640x480", "45", 4, 25, 1.3, 1.75)
-    assert not (a.no_preview or a.depth or a.segment_ids or a.overwrite or a.fixed)
+    assert (a.size, a.view) == ("640x480", "45")
+    assert not (a.no_preview or a.depth or a.segment_ids or a.overwrite or a.fixed or a.quiet or a.no_progress)
     assert a.workers is None and a.compression == "zip"
+    m = make_motion(a)
+    assert (m.meta["steps"], m.meta["speed_m_s"], m.meta["height_m"], m.meta["fps"]) == (4, 1.3, 1.75, 30.0)
+    plot = make_motion(build_parser().parse_args(["plot"]))
+    assert plot.meta["samples_per_step"] == 25 and plot.meta["fps"] is None
 
 
 def test_cli_and_helpers_do_not_import_mitsuba():
@@ -259,3 +306,108 @@ def test_walks_from_and_into_standing(tmp_path, capsys):
     _one_error_line(capsys, "--speed/--steps", "steps must be at least")
     assert main(["export", "--csv", str(tmp_path / "b.csv"), "--stop", "sitting"]) == 2
     _one_error_line(capsys, "--stop must be steady or standing")
+
+
+@pytest.mark.render
+def test_render_along_waypoints_a_frame_range_quietly(tmp_path, capsys):
+    out = tmp_path / "path"
+    argv = ["render", "--waypoints", "0,0 3,0 4.5,1.5", "--speeds", "1.3,1.0", "--steps", "4", "--frames", "0:20:5",
+            "--size", "32x24", "--workers", "1", "--no-preview", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == ""
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["frame_0000.exr", "frame_0005.exr", "frame_0010.exr", "frame_0015.exr"]
+    assert [read_exr(out / n).attributes["frame"] for n in names] == [0, 5, 10, 15]
+
+
+@pytest.mark.render
+def test_render_and_export_a_saved_motion(tmp_path, capsys):
+    import walker
+
+    m = walker.walk(walker.HumanModel(1.6), 1.1, 2, fps=24.0)
+    saved = m.save(tmp_path / "walk.npz")
+    assert main(["render", "--motion", str(saved), "--frames", "7", "--size", "32x24", "--workers", "1",
+                 "--no-preview", "--no-progress", "--out", str(tmp_path / "f")]) == 0
+    im = read_exr(tmp_path / "f" / "frame_0007.exr")
+    assert im.attributes["time_s"] == pytest.approx(7 / 24.0, rel=1e-6)
+    bvh = tmp_path / "walk.bvh"
+    assert main(["export", "--motion", str(saved), "--bvh", str(bvh), "--no-progress"]) == 0
+    lines = bvh.read_text().splitlines()
+    assert f"Frames: {m.n_frames}" in lines and "Frame Time: 0.041666667" in lines
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_export_plays_at_30_fps_by_default(tmp_path):
+    bvh = tmp_path / "w.bvh"
+    assert main(["export", "--bvh", str(bvh), "--steps", "2", "--quiet"]) == 0
+    assert "Frame Time: 0.033333333" in bvh.read_text().splitlines()
+
+
+def test_a_sweep_longer_than_the_walk_gets_more_steps_not_denser_frames(capsys):
+    from mitsuba_scenes.cli import build_parser
+    from mitsuba_scenes.cli_walk import make_motion
+
+    args = build_parser().parse_args(["sweep", "45", "--steps", "1"])
+    m = make_motion(args, min_frames=200)
+    assert m.n_frames >= 200 and m.meta["fps"] == 30.0 and m.meta["steps"] > 1
+    assert f"--steps raised from 1 to {m.meta['steps']}" in capsys.readouterr().err
+    short = make_motion(args, min_frames=2)
+    assert short.meta["steps"] == 1 and short.meta["fps"] == 30.0
+    args = build_parser().parse_args(["sweep", "45", "--steps", "1", "--samples-per-step", "10"])
+    m = make_motion(args, min_frames=45)
+    assert m.meta["samples_per_step"] == 10 and m.n_frames >= 45
+
+
+def test_plot_and_export_accept_the_message_flags(tmp_path, capsys):
+    csv = tmp_path / "a.csv"
+    assert main(["export", "--csv", str(csv), "--steps", "2", "--no-progress"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    assert main(["export", "--csv", str(csv), "--steps", "2", "--quiet", "--overwrite"]) == 0
+    assert capsys.readouterr().out == ""
+
+
+def test_export_usd_with_a_camera(tmp_path, capsys):
+    pxr = pytest.importorskip("pxr")
+    out = tmp_path / "walk.usda"
+    assert main(["export", "--usd", str(out), "--steps", "2", "--fps", "24", "--camera", "side"]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    stage = pxr.Usd.Stage.Open(str(out))
+    assert stage.GetTimeCodesPerSecond() == 24.0
+    assert stage.GetPrimAtPath("/walker/camera").IsA(pxr.UsdGeom.Camera)
+    assert main(["export", "--usd", str(tmp_path / "w.usdc"), "--steps", "2", "--camera", "none"]) == 0
+    stage = pxr.Usd.Stage.Open(str(tmp_path / "w.usdc"))
+    assert not stage.GetPrimAtPath("/walker/camera") and stage.GetTimeCodesPerSecond() == 30.0
+    assert main(["export", "--usd", str(tmp_path / "w.abc"), "--steps", "2"]) == 2
+    _one_error_line(capsys, "--usd must end in one of .usda, .usdc, .usd")
+    assert main(["export", "--usd", str(tmp_path / "w.usd"), "--camera", "top"]) == 2
+    _one_error_line(capsys, "--camera must be one of 45, side, front, none")
+
+
+@pytest.mark.render
+def test_render_compositor_frames_and_png(tmp_path, capsys):
+    """--half --cryptomatte --layout blender --far-depth --owner --png: every flag reaches the frame files."""
+    import OpenEXR
+    from PIL import Image
+
+    out = tmp_path / "comp"
+    argv = ["render", *TINY, "--view", "side", "--no-preview", "--out", str(out), "--frames", "0:2", "--half",
+            "--cryptomatte",
+            "--depth", "--layout", "blender", "--far-depth", "1e10", "--owner", "Ada", "--png"]
+    assert main(argv) == 0
+    assert "wrote 2 EXR frame(s)" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["frame_0000.exr", "frame_0000.png", "frame_0001.exr",
+                                                     "frame_0001.png"]
+    with OpenEXR.File(str(out / "frame_0001.exr"), separate_channels=True) as f:
+        chans = {name: c.pixels.dtype for name, c in f.channels().items()}
+    assert chans["ViewLayer.Combined.R"] == np.float16 and chans["ViewLayer.Depth.Z"] == np.float32
+    assert chans["ViewLayer.CryptoObject00.R"] == np.float32
+    im = read_exr(out / "frame_0001.exr")
+    assert im.attributes["owner"] == "Ada" and im.depth.max() == np.float32(1e10)
+    assert "head" in im.cryptomatte.names()
+    with Image.open(out / "frame_0001.png") as png:
+        assert png.mode == "RGBA" and png.size == (48, 36)
+    assert main(["render", *TINY, "--no-preview", "--out", str(tmp_path / "p"), "--frames", "3", "--png",
+                 "--no-exr"]) == 0
+    assert "wrote 1 PNG frame(s)" in capsys.readouterr().out
+    assert [p.name for p in (tmp_path / "p").iterdir()] == ["frame_0003.png"]

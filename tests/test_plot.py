@@ -84,7 +84,9 @@ def test_figure_layout_and_line_data(synthetic_motion):
     assert len(plot_joint_profiles(m, limbs=("arm",)).get_axes()) == 6
 
 
-@pytest.mark.parametrize("suffix,magic", [(".png", b"\x89PNG\r\n\x1a\n"), (".pdf", b"%PDF"), (".svg", b"<?xml")])
+@pytest.mark.parametrize("suffix,magic", [(".png", b"\x89PNG\r\n\x1a\n"), (".pdf", b"%PDF"), (".svg", b"<?xml"),
+                                          (".jpg", b"\xff\xd8\xff"), (".JPEG", b"\xff\xd8\xff"),
+                                          (".tif", b"II*\x00"), (".webp", b"RIFF")])
 def test_writes_each_format(synthetic_motion, tmp_path, suffix, magic):
     m = synthetic_motion(n_frames=30)
     path = tmp_path / f"profiles{suffix}"
@@ -104,8 +106,8 @@ def test_png_size_follows_figsize_and_dpi(synthetic_motion, tmp_path):
 
 def test_bad_input(synthetic_motion, tmp_path):
     m = synthetic_motion(n_frames=30)
-    with pytest.raises(ValueError, match=r"path must end in one of \.png, \.pdf, \.svg"):
-        plot_joint_profiles(m, tmp_path / "p.jpg")
+    with pytest.raises(ValueError, match=r"path must end in a format matplotlib writes \(.*\.jpg.*\.png"):
+        plot_joint_profiles(m, tmp_path / "p.bmp")
     with pytest.raises(ValueError, match="limbs must be distinct names"):
         plot_joint_profiles(m, limbs=("leg", "tail"))
     with pytest.raises(ValueError, match="dpi must be an integer"):

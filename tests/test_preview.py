@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mitsuba_scenes.preview import to_srgb8, write_gif, write_png
+from mitsuba_scenes.preview import MIN_DELAY_MS, gif_timing, to_srgb8, write_gif, write_png
 
 
 def _srgb_formula(x: float) -> int:
@@ -114,4 +114,71 @@ def test_gif_bad_input(tmp_path, kwargs, match):
     args = {"images": [np.zeros((4, 4, 3), np.uint8)], **kwargs}
     with pytest.raises(ValueError, match=match):
         write_gif(tmp_path / "a.gif", **args)
+    assert list(tmp_path.iterdir()) == []
+
+
+def _durations(path) -> list[int]:
+    """Each frame's delay (ms) as stored in the GIF file."""
+    with Image.open(path) as im:
+        out = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            out.append(im.info["duration"])
+    return out
+
+
+def _distinct_frames(n, h=8, w=8):
+    """n black frames with one white pixel, each in another place (Pillow merges identical neighbours)."""
+    frames = np.zeros((n, h * w, 3), np.uint8)
+    frames[np.arange(n), np.arange(n)] = 255
+    return list(frames.reshape(n, h, w, 3))
+
+
+def test_gif_durations_are_rounded_without_drift(tmp_path):
+    """44 fps in 10 ms steps: 20 ms each played 12 % fast; error diffusion keeps every frame within 5 ms."""
+    d = 1000.0 * 0.022738422853095  # the frame interval of a 25-samples-per-step walk at 1.3 m/s
+    p = write_gif(tmp_path / "a.gif", _distinct_frames(60), durations_ms=[d] * 60)
+    got = _durations(p)
+    assert len(got) == 60 and set(got) == {20, 30} and all(g % 10 == 0 for g in got)
+    starts = np.cumsum([0] + got)
+    assert np.max(np.abs(starts - d * np.arange(61))) <= 5.0 + 1e-9
+
+
+def test_gif_fps_is_kept_on_average_and_floored_at_20_ms(tmp_path):
+    got = _durations(write_gif(tmp_path / "a.gif", _distinct_frames(30), fps=30))
+    assert set(got) == {30, 40} and sum(got) == 1000
+    assert _durations(write_gif(tmp_path / "b.gif", _distinct_frames(5), fps=100)) == [20] * 5
+
+
+def test_gif_timing_drops_frames_denser_than_50_per_second():
+    step, d = gif_timing(np.arange(101) * 0.011369)  # a 50-samples-per-step walk: 88 frames per second
+    assert step == 2 and len(d) == 51 and min(d) >= MIN_DELAY_MS
+    np.testing.assert_allclose(d, 1000 * 2 * 0.011369)
+    step, d = gif_timing(np.arange(101) * 0.02)  # exactly 20 ms apart: all kept
+    assert step == 1 and len(d) == 101
+    step, d = gif_timing([0.0, 0.005, 0.05, 0.1])  # one close pair forces the step up
+    assert step == 2 and d == pytest.approx([50.0, 50.0])
+
+
+def test_gif_timing_keeps_at_most_max_frames_and_real_time():
+    t = np.cumsum(np.r_[0.0, np.linspace(0.03, 0.06, 999)])  # 1000 frames, slowing down
+    step, d = gif_timing(t, max_frames=250)
+    assert step == 4 and len(d) == 250
+    assert sum(d[:-1]) == pytest.approx(1000 * (t[996] - t[0])) and d[-1] == pytest.approx(d[-2])
+    assert gif_timing(t, max_frames=250, fps=10) == (4, [100.0] * 250)
+    assert gif_timing([1.5]) == (1, [100.0])
+
+
+@pytest.mark.parametrize("times", [[0.0, 0.0], [0.1, 0.0], [], [0.0, np.nan]])
+def test_gif_timing_needs_increasing_times(times):
+    with pytest.raises(ValueError, match="times_s must be at least one finite, increasing time"):
+        gif_timing(times)
+
+
+@pytest.mark.parametrize("durations, match", [([50.0], r"one duration >= 20 ms per image \(2\), got 1"),
+                                              ([50.0, 10.0], "the shortest 10 ms"),
+                                              ([50.0, np.nan], "durations_ms")])
+def test_gif_bad_durations(tmp_path, durations, match):
+    with pytest.raises(ValueError, match=match):
+        write_gif(tmp_path / "a.gif", _distinct_frames(2), durations_ms=durations)
     assert list(tmp_path.iterdir()) == []

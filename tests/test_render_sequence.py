@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 import numpy as np
@@ -280,3 +281,328 @@ def test_strobe_poses_of_a_walk_from_and_into_standing():
     assert both[0] == 0 and both[-1] == 169 and all(22 <= f < 148 for f in both[1:-1]) and len(both) == 6
     start = _strobe_frames(list(range(170)), 6, (22, 0))
     assert start[0] == 0 and start[-1] == 169 and all(f >= 22 for f in start[1:])
+
+
+# --- the caller's Mitsuba variant and log level ------------------------------------------------------------------
+@pytest.fixture
+def caller_state(mitsuba_variant):
+    """Yields ``mi`` (scalar_rgb selected); afterwards the variant and log level are put back as they were."""
+    mi = mitsuba_variant
+    before = mi.variant(), mi.log_level()
+    yield mi
+    mi.set_variant(before[0])
+    mi.set_log_level(before[1])
+
+
+def _become_another_caller(mi):
+    mi.set_variant("scalar_spectral")
+    mi.set_log_level(mi.LogLevel.Debug)
+    return "scalar_spectral", mi.LogLevel.Debug
+
+
+def test_render_frame_leaves_the_callers_variant_and_log_level(motion, caller_state):
+    mi = caller_state
+    fs = describe(motion, 1, "45", W, H)
+    ref = render_frame(fs)  # in scalar_rgb
+    state = _become_another_caller(mi)
+    img = render_frame(fs)
+    assert (mi.variant(), mi.log_level()) == state
+    assert img.tobytes() == ref.tobytes()  # still the scalar_rgb image
+
+
+def test_render_sequence_leaves_the_callers_variant_and_log_level(motion, caller_state, tmp_path):
+    mi = caller_state
+    ref = [render_frame(describe(motion, f, "45", W, H)) for f in (0, 1)]
+    state = _become_another_caller(mi)
+    files = render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1], workers=1, progress=False)
+    assert (mi.variant(), mi.log_level()) == state
+    assert [read_exr(p).rgb.tobytes() for p in files[:2]] == [r.tobytes() for r in ref]
+
+
+def test_variant_scope_restores_also_on_errors(caller_state):
+    from mitsuba_scenes.mitsuba import variant_scope
+
+    mi = caller_state
+    state = _become_another_caller(mi)
+    with pytest.raises(ZeroDivisionError):
+        with variant_scope() as inner:
+            assert (inner.variant(), inner.log_level()) == ("scalar_rgb", mi.LogLevel.Error)
+            1 / 0
+    assert (mi.variant(), mi.log_level()) == state
+
+
+def test_scene_dicts_are_built_for_loading_in_scalar_rgb(motion, caller_state):
+    """scene_dict_from leaves the caller's variant; its dict, loaded in a variant_scope, renders render_frame's
+    image bit for bit; the caller's scalar_spectral loads it too, but renders other colours (documented)."""
+    from mitsuba_scenes.mitsuba import scene_dict_from, variant_scope
+
+    mi = caller_state
+    fs = describe(motion, 1, "45", W, H)
+    ref = render_frame(fs)
+    state = _become_another_caller(mi)
+    d = scene_dict_from(fs)
+    assert (mi.variant(), mi.log_level()) == state
+    with variant_scope() as rgb:
+        img = np.array(rgb.render(rgb.load_dict(d)), dtype=np.float32)
+    assert img.tobytes() == ref.tobytes()
+    mi.set_log_level(mi.LogLevel.Error)
+    spectral = np.array(mi.render(mi.load_dict(d)), dtype=np.float32)
+    lit = ref.max(axis=-1) > 0
+    change = np.abs(spectral - ref).max(axis=-1)[lit] / ref.max(axis=-1)[lit]
+    assert spectral.shape == ref.shape and lit.sum() > 100 and np.all(change > 1e-3)
+
+
+# --- sequence.gif plays in real time -----------------------------------------------------------------------------
+def _gif_durations(path) -> list[int]:
+    with Image.open(path) as im:
+        out = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            out.append(im.info["duration"])
+    return out
+
+
+def _assert_real_time(path, times):
+    """The GIF's frames are the frames at ``times`` (s), each starting within 5 ms of its time; the last lasts
+    as long as the one before it, so the total is the span plus one interval, within 10 ms."""
+    got = _gif_durations(path)
+    assert len(got) == len(times) and min(got) >= 20
+    starts = np.cumsum([0] + got[:-1]) / 1000.0
+    assert np.max(np.abs(starts - (times - times[0]))) <= 0.005 + 1e-9
+    span = times[-1] - times[0] + (times[-1] - times[-2])
+    assert abs(sum(got) / 1000.0 - span) <= 0.010
+
+
+def test_gif_of_a_phase_uniform_walk_plays_in_real_time(tmp_path):
+    """Frames uniform in gait phase over a speed change: 17-24 ms apart, so every other frame is left out
+    (34-48 ms apart) rather than shown for 20 ms."""
+    import walker
+
+    path = walker.Path([(0, 0), (1, 0), (3, 0)], speeds=[1.6, 0.8])
+    m = walker.walk(walker.HumanModel(), 1.6, 4, path=path, samples_per_step=30)
+    dt = np.diff(m.times)
+    assert dt.min() < 0.02 and dt.max() > 1.3 * dt.min()  # not uniform in time, denser than 50 per second
+    render_sequence(m, tmp_path, "side", 32, 24, workers=1, progress=False)
+    _assert_real_time(tmp_path / "sequence.gif", m.times[::2])
+
+
+def test_gif_of_a_frame_stride_plays_in_real_time(motion, tmp_path):
+    frames = range(0, motion.n_frames, 4)
+    render_sequence(motion, tmp_path, "45", 32, 24, frames=frames, workers=1, progress=False)
+    _assert_real_time(tmp_path / "sequence.gif", motion.times[list(frames)])
+
+
+def test_gif_of_a_long_sequence_keeps_every_kth_frame_in_real_time(motion, tmp_path, monkeypatch):
+    monkeypatch.setattr(render_mod, "GIF_MAX_FRAMES", 7)
+    render_sequence(motion, tmp_path, "45", 32, 24, workers=1, progress=False)  # 26 frames: every 4th
+    _assert_real_time(tmp_path / "sequence.gif", motion.times[::4])
+
+
+def test_gif_timing_of_a_long_walk_with_the_real_limit():
+    import walker
+
+    m = walker.walk(walker.HumanModel(), 1.3, 12, start="standing", stop="standing")  # 50 samples per step
+    idx = list(range(m.n_frames))
+    step, durations = render_mod._gif_timing(m, idx, None)
+    assert m.n_frames > 2 * render_mod.GIF_MAX_FRAMES and len(durations) <= render_mod.GIF_MAX_FRAMES
+    assert step == -(-m.n_frames // render_mod.GIF_MAX_FRAMES) and min(durations) >= 20
+    assert sum(durations[:-1]) == pytest.approx(1000 * (m.times[idx[::step][-1]] - m.times[0]))
+
+
+def test_gif_fps_overrides_and_frames_out_of_order(motion, tmp_path):
+    render_sequence(motion, tmp_path / "a", "45", 16, 12, frames=[0, 1, 2, 3], workers=1, progress=False,
+                    gif_fps=30)
+    got = _gif_durations(tmp_path / "a" / "sequence.gif")
+    assert len(got) == 4 and set(got) <= {30, 40} and abs(sum(got) - 4000 / 30) <= 5
+    step, durations = render_mod._gif_timing(motion, [3, 0, 1], None)  # no time order: the median interval
+    dt = 1000 * float(np.median(np.diff(motion.times)))
+    assert step == 1 and durations == pytest.approx([dt] * 3)
+
+
+# --- a script calling render_sequence(workers=2) without the __main__ guard ---------------------------------------
+_SCRIPT = """import walker
+from mitsuba_scenes import render_sequence
+
+motion = walker.walk(walker.HumanModel(), 1.3, 1, samples_per_step=2)
+{guard}render_sequence(motion, "out", "45", 32, 24, frames=[0, 1], workers=2)
+"""
+
+
+def _run_script(folder: Path, guard: bool):
+    import os
+    import subprocess
+    import sys
+
+    (folder / "script.py").write_text(_SCRIPT.format(guard='if __name__ == "__main__":\n    ' if guard else ""))
+    root = str(Path(__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
+    return subprocess.run([sys.executable, "script.py"], cwd=folder, env=env, capture_output=True, text=True,
+                          timeout=60)
+
+
+def test_a_script_without_the_main_guard_gets_one_clear_error(tmp_path):
+    run = _run_script(tmp_path, guard=False)
+    err = run.stderr
+    assert run.returncode != 0
+    assert "MainGuardError" in err and 'if __name__ == "__main__":' in err and "workers=1" in err, err
+    assert "script.py" in err and "BrokenProcessPool" in err  # raised from the pool's error
+    assert "bootstrapping phase" not in err and err.count("Traceback") <= 2 and len(err.splitlines()) < 40, err
+    assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.name != "script.py"]
+
+
+def test_the_same_script_with_the_main_guard_renders(tmp_path):
+    run = _run_script(tmp_path, guard=True)
+    assert run.returncode == 0, run.stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
+        ["frame_0000.exr", "frame_0001.exr", *PREVIEW_NAMES.values()])
+
+
+# ---- EXR for compositors: RGBA, half floats, far depth, standard attributes --------------------------------
+
+def _channel_types(path):
+    import OpenEXR
+
+    with OpenEXR.File(str(path), separate_channels=True) as f:
+        return {name: c.pixels.dtype for name, c in f.channels().items()}
+
+
+@pytest.mark.parametrize("view, floor", [("side", False), ("45", True)])
+def test_alpha_is_the_figure_and_floor_coverage(motion, tmp_path, view, floor):
+    files = render_sequence(motion, tmp_path, view, W, H, frames=[1], workers=1, floor=floor, segment_ids=True,
+                            preview=False, progress=False)
+    im = read_exr(files[0])
+    fs = describe(motion, 1, view, W, H, floor=floor)
+    _, ref_ids = reference.hits(fs)
+    assert im.alpha.dtype == np.float32 and set(np.unique(im.alpha)) <= {0.0, 1.0}
+    assert np.array_equal(im.alpha == 1, ref_ids >= 0)  # figure and floor: 1; background: 0
+    assert np.array_equal(im.alpha == 1, im.segment_id > 0)
+    assert np.all(im.rgb[im.alpha == 0] == 0)  # premultiplied: no radiance outside the coverage
+    if not floor:
+        assert 0.02 < im.alpha.mean() < 0.5  # the figure alone
+    assert im.rgb.tobytes() == render_frame(fs).tobytes()  # radiance unchanged by the RGBA film
+
+
+def test_half_frames_keep_depth_ids_and_cryptomatte_at_full_precision(motion, tmp_path):
+    files = render_sequence(motion, tmp_path, "side", W, H, frames=[1], workers=1, half=True, depth=True,
+                            segment_ids=True, cryptomatte=True, preview=False, progress=False)
+    types = _channel_types(files[0])
+    assert {types[c] for c in "RGBA"} == {np.dtype(np.float16)}
+    assert types["depth.Z"] == np.float32 and types["IndexOB.X"] == np.uint32
+    assert {types[f"CryptoObject00.{c}"] for c in "RGBA"} == {np.dtype(np.float32)}
+    im = read_exr(files[0])
+    rgb = render_frame(describe(motion, 1, "side", W, H))
+    assert np.array_equal(im.rgb, rgb.astype(np.float16).astype(np.float32))
+
+
+def test_far_depth_is_written_where_nothing_is_hit(motion, tmp_path):
+    kwargs = dict(frames=[1], workers=1, depth=True, floor=False, preview=False, progress=False)
+    inf = read_exr(render_sequence(motion, tmp_path / "a", "side", W, H, **kwargs)[0])
+    far = read_exr(render_sequence(motion, tmp_path / "b", "side", W, H, far_depth=1e10, **kwargs)[0])
+    miss = np.isinf(inf.depth)
+    assert miss.mean() > 0.5 and np.all(far.depth[miss] == np.float32(1e10))
+    assert np.array_equal(far.depth[~miss], inf.depth[~miss])
+
+
+def test_standard_attributes_describe_the_camera_and_the_sequence(motion, tmp_path):
+    from fractions import Fraction
+
+    from mitsuba_scenes.exr import frames_per_second
+
+    files = render_sequence(motion, tmp_path, "45", W, H, frames=[0, 2], workers=1, segment_ids=True,
+                            owner="Jane Doe", preview=False, progress=False)
+    for f, path in zip((0, 2), files):
+        im = read_exr(path)
+        a = im.attributes
+        fs = describe(motion, f, "45", W, H)
+        to_cam, to_ndc = a["worldToCamera"].astype(np.float64), a["worldToNDC"].astype(np.float64)
+        assert a["worldToCamera"].dtype == np.float32 and a["worldToNDC"].shape == (4, 4)
+        np.testing.assert_allclose(np.r_[fs.camera.eye, 1.0] @ to_cam, [0, 0, 0, 1], atol=1e-5)
+        head = np.r_[fs.centers[0], 1.0]
+        np.testing.assert_allclose((head @ to_cam)[2], fs.camera.project(fs.centers[0])[1], rtol=1e-6)
+        q = head @ to_ndc
+        i, j = int(q[0] / q[3] * W), int(q[1] / q[3] * H)
+        assert im.segment_id[j, i] == 1  # the head's centre projects onto a head pixel
+        assert a["framesPerSecond"] == frames_per_second(motion.times) and isinstance(a["framesPerSecond"], Fraction)
+        assert abs(float(a["framesPerSecond"]) - 1 / np.median(np.diff(motion.times))) < 1e-4
+        assert a["owner"] == "Jane Doe" and f"frame {f} of {motion.n_frames}" in a["comments"]
+    no_owner = render_sequence(motion, tmp_path / "b", "45", W, H, frames=[0], workers=1, preview=False,
+                               progress=False)
+    assert "owner" not in read_exr(no_owner[0]).attributes
+
+
+def test_blender_layout_through_render_sequence(motion, tmp_path):
+    files = render_sequence(motion, tmp_path, "side", W, H, frames=[1], workers=1, depth=True, segment_ids=True,
+                            cryptomatte=True, layout="blender", preview=False, progress=False)
+    assert {"ViewLayer.Combined.A", "ViewLayer.Depth.Z", "ViewLayer.IndexOB.X",
+            "ViewLayer.CryptoObject00.R"} <= set(_channel_types(files[0]))
+    im = read_exr(files[0])
+    assert im.rgb.tobytes() == render_frame(describe(motion, 1, "side", W, H)).tobytes()
+    assert np.array_equal(im.cryptomatte.matte("head") > 0, im.segment_id == 1)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"half": "yes"}, "half must be True or False"),
+    ({"cryptomatte": 1}, "cryptomatte must be True or False"),
+    ({"far_depth": -1.0}, r"far_depth must be in \(0, "),
+    ({"far_depth": float("nan")}, r"far_depth must be in \(0, "),
+    ({"layout": "nuke"}, "layout must be one of 'standard', 'blender'"),
+    ({"owner": 7}, "owner must be a string or None"),
+])
+def test_bad_exr_options_are_refused_before_anything_is_written(motion, tmp_path, no_render, kwargs, match):
+    out = tmp_path / "out"
+    with pytest.raises(ValueError, match=match):
+        render_sequence(motion, out, "45", W, H, frames=[0], progress=False, **kwargs)
+    assert not out.exists()
+
+
+def test_png_frames_beside_or_instead_of_exr(motion, tmp_path):
+    """png=True writes an 8-bit sRGB RGBA PNG per frame: colour = to_srgb8 of the EXR's radiance, alpha 255 on
+    the figure and floor, 0 elsewhere; exr=False leaves the EXRs out."""
+    from PIL import Image
+
+    from mitsuba_scenes.preview import to_srgb8
+
+    both = render_sequence(motion, tmp_path / "both", "side", W, H, frames=[0, 3], workers=1, progress=False,
+                           preview=False, png=True)
+    assert _names(both) == ["frame_0000.exr", "frame_0000.png", "frame_0003.exr", "frame_0003.png"]
+    im = read_exr(both[2])
+    with Image.open(both[3]) as png:
+        assert png.mode == "RGBA" and png.size == (W, H)
+        px = np.asarray(png)
+    np.testing.assert_array_equal(px[..., :3], to_srgb8(im.rgb))
+    np.testing.assert_array_equal(px[..., 3], np.where(im.alpha > 0, 255, 0))
+    assert 0 < (px[..., 3] == 0).sum() < px[..., 3].size  # the side view shows some sky
+    only = render_sequence(motion, tmp_path / "png", "side", W, H, frames=[3], workers=1, progress=False,
+                           png=True, exr=False)
+    assert _names(only) == ["frame_0003.png", *PREVIEW_NAMES.values()]
+    with Image.open(only[0]) as png:
+        np.testing.assert_array_equal(np.asarray(png), px)
+    with pytest.raises(ValueError, match="exr and png must not both be False"):
+        render_sequence(motion, tmp_path / "none", exr=False)
+    assert not (tmp_path / "none").exists()
+
+
+def test_progress_bar_shows_the_expected_size(motion, tmp_path, capsys):
+    from mitsuba_scenes.exr import expected_frame_bytes
+
+    render_sequence(motion, tmp_path / "f", "45", W, H, frames=[0, 1], workers=1, preview=False, half=True)
+    err = capsys.readouterr().err
+    size = 2 * expected_frame_bytes(W, H, half=True)
+    assert f"(EXR up to ~{size / 1e6:.1f} MB)" in err
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o027, 0o640)])
+def test_every_output_honours_the_umask(motion, tmp_path, umask, mode):
+    """EXR, PNG and GIF outputs get 0666 less the umask, like any file the user creates (not mkstemp's 0600),
+    in this process and from pool workers (spawned under the same umask)."""
+    old = os.umask(umask)
+    try:
+        files = render_sequence(motion, tmp_path / "f", "45", W, H, frames=[0, 1], workers=1, progress=False,
+                                png=True)
+        pooled = render_sequence(motion, tmp_path / "g", "45", W, H, frames=[0, 1], workers=2, progress=False,
+                                 preview=False)
+    finally:
+        os.umask(old)
+    assert {p.suffix for p in files} == {".exr", ".png", ".gif"}
+    assert {p.name: oct(p.stat().st_mode & 0o777) for p in files + pooled} == \
+        {p.name: oct(mode) for p in files + pooled}

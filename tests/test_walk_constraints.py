@@ -21,6 +21,9 @@ SPS = 40
 #: at least the steps its speed ramps need, ``walker.gait.min_steps``).
 STANDING = "+standing"
 WALKS = {**CONSTRAINT_WALKS, **{name + STANDING: walk for name, walk in CONSTRAINT_WALKS.items()}}
+#: Two walks again with frames uniform in time (``walk(fps=...)``) instead of uniform in phase.
+FPS = "@30fps"
+WALKS.update({name + FPS: WALKS[name] for name in ("speed_change_185", "corners_175_13" + STANDING)})
 USUAL_SPEED = ("straight_175_13", "corners_175_13")
 
 _cache = {}
@@ -30,9 +33,10 @@ def get(name):
     if name not in _cache:
         height, speed, steps, path = WALKS[name]
         model = walker.HumanModel(height)
-        ends = "standing" if name.endswith(STANDING) else "steady"
+        ends = "standing" if name.removesuffix(FPS).endswith(STANDING) else "steady"
         steps = max(steps, gait.min_steps(model, speed, path, start=ends, stop=ends))
-        _cache[name] = (model, walker.walk(model, speed, steps, SPS, path=path, start=ends, stop=ends))
+        sampling = {"fps": 30.0} if name.endswith(FPS) else {"samples_per_step": SPS}
+        _cache[name] = (model, walker.walk(model, speed, steps, path=path, start=ends, stop=ends, **sampling))
     return _cache[name]
 
 
@@ -234,7 +238,7 @@ def test_swing_knee_flexion_peak(name):
     for side, sign in (("right", -1.0), ("left", 1.0)):
         knee = np.rad2deg(sign * m.joints[f"{side}_leg"][:, 3])
         for a, b in _runs(m.phase[side] == 3):
-            if b - a >= 0.35 * 2 * SPS:  # whole swings only
+            if a > 0 and b < m.n_frames:  # whole swings only
                 assert 55.0 <= knee[a:b].max() <= 75.0
 
 

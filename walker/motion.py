@@ -16,6 +16,7 @@ import numpy as np
 from .bvh import write_bvh
 from .files import write_atomic
 from .skeleton import JOINT_GROUPS, PARENTS, SEGMENTS
+from .usd import write_usd
 
 __all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "Motion"]
 
@@ -198,6 +199,16 @@ class Motion:
         """
         return write_bvh(self, path, overwrite=overwrite, unit=unit, up=up, euler_order=euler_order,
                          parents=parents, frame_time_s=frame_time_s)
+
+    def to_usd(self, path, *, overwrite: bool = False, up: str = "z", floor: bool = True, camera=None,
+               colors=None, fps: float | None = None) -> Path:
+        """Write the motion as a USD stage (``.usda``, ``.usdc`` or ``.usd``): 16 animated ellipsoids, the floor.
+
+        See :func:`walker.usd.write_usd` for the prims, time codes, units and axes; needs
+        ``pip install "walker[usd]"``.
+        """
+        return write_usd(self, path, overwrite=overwrite, up=up, floor=floor, camera=camera, colors=colors,
+                         fps=fps)
 
 
 #: Format tag stored in every saved motion; bump on incompatible layout changes.

@@ -19,10 +19,8 @@ from .files import check_target, write_atomic
 from .motion import Motion
 from .validation import check_int, check_range
 
-__all__ = ["FORMATS", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles", "plot_clinical"]
+__all__ = ["formats", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles", "plot_clinical"]
 
-#: File suffixes accepted by ``plot_joint_profiles(path=...)`` and the matplotlib format used for each.
-FORMATS: dict[str, str] = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 _LIMB_TITLES = {"leg": "Legs (cf. Fig. 9)", "arm": "Arms (cf. Fig. 10)"}
 #: Offsets c of the left/right mirror map q_right = c - q_left (paper Figs. 5b, 7b: same motion, opposite signs).
 _MIRROR_OFFSETS = {"leg": DualElbowChain.mirror_offsets, "arm": ElbowChain.mirror_offsets}
@@ -121,7 +119,7 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     Parameters
     ----------
     motion : a walk (``walker.walk``) or any Motion with ``joints["right_leg"]`` etc., radians.
-    path : optional output file; the format follows the suffix (``.png``, ``.pdf`` or ``.svg``), written
+    path : optional output file; the format follows the suffix (any of :func:`formats`: ``.png``, ``.pdf``, ``.svg``, ``.jpg``, ...), written
         atomically.
     cycle : True: one gait cycle, x in % from a right heel strike to the next (:func:`gait_cycle_frames`);
         vertical lines mark each foot's toe off. False: the whole motion, x in seconds.
@@ -163,21 +161,36 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     return fig
 
 
-def _prepare(path, overwrite: bool, dpi: int):
-    """(path or None, matplotlib format, dpi, Figure, FigureCanvasAgg), checked before anything is drawn."""
-    fmt = None
-    if path is not None:
-        path = Path(path)
-        fmt = FORMATS.get(path.suffix.lower())
-        if fmt is None:
-            raise ValueError(f"path must end in one of {', '.join(FORMATS)}, got {str(path)!r}")
-        check_target(path, overwrite)
-    dpi = check_int(dpi, 10, "dpi", hi=1200)
+def _matplotlib():
+    """(Figure, FigureCanvasAgg) of matplotlib, or ImportError naming the optional extra."""
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError as exc:
         raise ImportError('walker.plot needs matplotlib, an optional extra: pip install "walker[plot]"') from exc
+    return Figure, FigureCanvasAgg
+
+
+def formats() -> dict[str, str]:
+    """The file formats the plots can be written in: suffix without the dot -> description (every format
+    matplotlib's Agg canvas writes: png, pdf, svg, jpg, tif, webp, eps, ...)."""
+    Figure, FigureCanvasAgg = _matplotlib()
+    return dict(FigureCanvasAgg(Figure()).get_supported_filetypes())
+
+
+def _prepare(path, overwrite: bool, dpi: int):
+    """(path or None, matplotlib format, dpi, Figure, FigureCanvasAgg), checked before anything is drawn."""
+    Figure, FigureCanvasAgg = _matplotlib()
+    fmt = None
+    if path is not None:
+        path = Path(path)
+        fmt = path.suffix.lower().lstrip(".")
+        known = formats()
+        if fmt not in known:
+            raise ValueError(f"path must end in a format matplotlib writes ({', '.join('.' + k for k in known)}), "
+                             f"got {str(path)!r}")
+        check_target(path, overwrite)
+    dpi = check_int(dpi, 10, "dpi", hi=1200)
     return path, fmt, dpi, Figure, FigureCanvasAgg
 
 
@@ -234,7 +247,7 @@ def plot_clinical(motion: Motion, path=None, *, skip: tuple[int, int] = (0, 0), 
     Parameters
     ----------
     motion : a ``walker.Motion`` (a walk).
-    path : optional output file (.png, .pdf or .svg), written atomically.
+    path : optional output file (any suffix of :func:`formats`: .png, .pdf, .svg, .jpg, ...), written atomically.
     skip : cycles left out at the start and the end (``clinical.cycles``).
     overwrite, dpi, figsize : as :func:`plot_joint_profiles` (default 12 x 10 inches).
 

@@ -46,3 +46,19 @@ def test_heading_follows_the_path():
     prog = Progression.along(path, 1.2, HT, 10)
     assert prog.heading_at_phi(0.0) == pytest.approx(0.0)
     assert prog.heading_at_phi(4.5) == pytest.approx(np.pi / 2)
+
+
+@pytest.mark.parametrize("path, envelope", [
+    (walker.Path.straight(), None),
+    (walker.Path([[0, 0], [4, 0], [9, 0]], [1.0, 1.6], transition_m=2.0), None),
+    (walker.Path.straight(), walker.gait.transitions.SpeedEnvelope(True, True, 4.0, 1.2, 1.2)),
+])
+def test_phi_of_time_inverts_time_of_phi(path, envelope):
+    """phi_of_time is the inverse of time_of_phi: uniform, on the speed-change tables and over a speed envelope
+    (where time still advances by the cycle duration while the speed ramps from 0)."""
+    prog = Progression.along(path, 1.0, HT, 8, envelope)
+    lo = -0.5 if envelope is not None else 0.0
+    phi = np.linspace(lo, 4.0, 333)
+    np.testing.assert_allclose(prog.phi_of_time(prog.time_of_phi(phi)), phi, rtol=0, atol=1e-12)
+    t = np.linspace(*prog.time_of_phi([lo, 4.0]), 97)
+    np.testing.assert_allclose(prog.time_of_phi(prog.phi_of_time(t)), t, rtol=0, atol=1e-12)

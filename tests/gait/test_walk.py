@@ -25,6 +25,11 @@ def model():
     ({"samples_per_step": True}, "samples_per_step must be an integer"),
     ({"path": [[0, 0], [1, 0]]}, "path must be a walker.Path"),
     ({"symmetric": "yes"}, "symmetric must be"),
+    ({"fps": 0.5, "samples_per_step": None}, r"fps must be in \[1, 1000\] frames per second"),
+    ({"fps": "fast", "samples_per_step": None}, "fps must be a number"),
+    ({"fps": 30.0}, "pass samples_per_step .* or fps .*, not both"),
+    ({"fps": 30.0, "samples_per_step": None, "symmetric": True}, "symmetric must be False or None with fps"),
+    ({"fps": 1.0, "samples_per_step": None, "steps": 1}, "fps must give at least 2 frames"),
 ])
 def test_walk_rejects_bad_input(model, kw, match):
     args = {"speed": 1.3, "steps": 2, "samples_per_step": 10, **kw}
@@ -39,6 +44,52 @@ def test_walk_rejects_bad_model_and_path_speeds(model):
         walker.walk(model, 1.3, 2, path=walker.Path([[0, 0], [5, 0], [9, 0]], [1.3, 2.9]))
     with pytest.raises(ValueError, match="symmetric must be False or None"):
         walker.walk(model, 1.3, 2, path=walker.Path([[0, 0], [5, 0], [9, 3]], 1.3), symmetric=True)
+
+
+# ------------------------------------------------------------------------------------------------ fps
+@pytest.mark.parametrize("fps", [24.0, 25.0, 29.97, 60.0])
+def test_fps_frames_are_uniform_in_time(model, fps):
+    """walk(fps=...): times are k / fps exactly, the walk ends at or just before its closing heel strike, and the
+    meta says how it was sampled."""
+    m = walker.walk(model, 1.3, 4, fps=fps)
+    np.testing.assert_array_equal(m.times, np.arange(m.n_frames) / fps)
+    end = 2 * m.meta["cycle_s"]  # 4 steps
+    assert end - 1 / fps < m.times[-1] <= end + 1e-12
+    assert m.meta["fps"] == fps and m.meta["uniform_time"] is True
+    assert m.meta["samples_per_step"] is None and m.meta["symmetric"] is False
+
+
+def test_fps_on_the_phase_grid_gives_the_phase_uniform_walk(model):
+    """At fps = 2 x samples per step / cycle the time grid is the phase grid: the same frames as the
+    phase-uniform walk, so fps only changes where the walk is sampled, not the walk."""
+    sps = 12
+    ref = walker.walk(model, 1.3, 3, sps, symmetric=False)
+    m = walker.walk(model, 1.3, 3, fps=2 * sps / ref.meta["cycle_s"])
+    assert m.n_frames == ref.n_frames
+    np.testing.assert_allclose(m.centers, ref.centers, rtol=0, atol=1e-9)
+    for key in walker.JOINT_GROUPS:
+        np.testing.assert_allclose(m.joints[key], ref.joints[key], rtol=0, atol=1e-9)
+    for side in ("right", "left"):
+        np.testing.assert_array_equal(m.phase[side], ref.phase[side])
+
+
+def test_fps_with_a_speed_change_advances_by_the_local_speed(model):
+    """On a path that speeds up, frames uniform in time cover more ground per frame where the walk is faster:
+    the pelvis's mean speed over each cycle follows the path's speed."""
+    path = walker.Path([[0, 0], [4, 0], [9, 0]], [1.0, 1.6], transition_m=2.0)
+    m = walker.walk(model, 1.0, 12, path=path, fps=50.0)
+    np.testing.assert_array_equal(m.times, np.arange(m.n_frames) / 50.0)
+    x = m.body[:, 0, 3]
+    early = (x[50] - x[0]) / 1.0  # first second
+    late = (x[-1] - x[-51]) / 1.0  # last second
+    assert early == pytest.approx(1.0, rel=0.05) and late == pytest.approx(1.6, rel=0.05)
+
+
+def test_fps_from_and_into_standing_holds_at_the_frame_rate(model):
+    m = walker.walk(model, 1.3, 6, start="standing", stop="standing", fps=30.0)
+    np.testing.assert_array_equal(m.times, np.arange(m.n_frames) / 30.0)
+    assert m.meta["held_frames_start"] == 15 and m.meta["held_frames_stop"] == 15
+    np.testing.assert_array_equal(m.centers[0], m.centers[14])
 
 
 # ------------------------------------------------------------------------------------------- contract

@@ -131,6 +131,16 @@ class Progression:
         """Time (seconds) at phases phi (...)."""
         return self._at_phi(phi, self.env_time_s, self.cycle_s, self.time_table_s)
 
+    def phi_of_time(self, t_s) -> np.ndarray:
+        """Phases at times ``t_s`` (seconds, ...): the inverse of :meth:`time_of_phi` (time increases strictly with
+        the phase, even where a speed envelope is 0, so the inverse is the same tables read the other way)."""
+        t_s = np.asarray(t_s, dtype=np.float64)
+        if self.envelope is not None:
+            return np.interp(t_s, self.env_time_s, self.env_phi)
+        if self.uniform:
+            return t_s / self.cycle_s
+        return np.interp(t_s, self.time_table_s, self.phi_table)
+
     def speed_at_phi(self, phi) -> np.ndarray:
         """Walking speed (m/s) at phases phi (...)."""
         v = self.path.speed_at(self.s_of_phi(phi), self.speed_m_s)

@@ -17,8 +17,15 @@ from .transitions import ENDS, HOLD_S, SpeedEnvelope, ramp_cycles
 __all__ = ["walk", "min_steps"]
 
 
-def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, symmetric=None, start="steady",
-         stop="steady") -> Motion:
+#: Frames per step when neither ``samples_per_step`` nor ``fps`` is given.
+DEFAULT_SAMPLES_PER_STEP = 50
+
+#: Frame rates ``walk(fps=...)`` accepts, frames per second.
+FPS_RANGE = (1.0, 1000.0)
+
+
+def walk(model: HumanModel, speed, steps, samples_per_step=None, path=None, *, symmetric=None, start="steady",
+         stop="steady", fps=None) -> Motion:
     """Generate a walk: Boulic's laws planned in Cartesian space, limbs by closed-form IK (Section 4).
 
     Parameters
@@ -30,10 +37,16 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         speeds; a path's own speeds take precedence (they are checked against the same range).
     steps : int >= 1
         Number of steps (half cycles). The walk starts at a right heel strike in steady gait.
-    samples_per_step : int >= 2
-        Frames per step; frames are uniform in gait phase, so one step is exactly ``samples_per_step``
-        frames (times are uniform too unless the speed changes). F = steps * samples_per_step + 1 frames
-        (the end frame, the heel strike closing the last step, is included).
+    samples_per_step : int >= 2, optional
+        Frames per step (default ``DEFAULT_SAMPLES_PER_STEP`` = 50 unless ``fps`` is given): frames uniform in
+        gait phase, so one step is exactly ``samples_per_step`` frames (times are uniform too unless the speed
+        changes). F = steps * samples_per_step + 1 frames (the end frame, the heel strike closing the last
+        step, is included).
+    fps : float in ``FPS_RANGE``, optional
+        Instead of ``samples_per_step``: frames uniform in time, ``times = k / fps`` seconds exactly (24, 25,
+        30, 60, ... for film and video), the phase advancing by the local speed. The walk covers the same
+        steps; its last frame is the last one at or before the closing heel strike. Not with ``symmetric=True``
+        (the shortcut needs a whole number of frames per step).
     path : Path, optional
         Default: straight along +Wx from the origin.
     symmetric : bool, optional
@@ -55,29 +68,60 @@ def walk(model: HumanModel, speed, steps, samples_per_step=50, path=None, *, sym
         ``meta`` holds speed_m_s, height_m, leg_height_m (Ht), rv, cycle_s, stride_m, step_m,
         cadence_steps_per_min, stance_fraction, double_support_fraction (Boulic's values at the path's
         speed at its start), pelvis_height_min_m / pelvis_height_max_m (height of {B} over the walk),
-        symmetric (the symmetry shortcut was used), uniform_time, steps, samples_per_step, start, stop,
+        symmetric (the symmetry shortcut was used), uniform_time (frames evenly spaced in time), fps (the rate
+        of such frames, 1 / s, else None), steps, samples_per_step (None with ``fps``), start, stop,
         held_frames_start / held_frames_stop (frames of quiet standing held); all plain Python scalars.
 
     Raises
     ------
     ValueError
-        Naming ``model``, ``speed`` (with the allowed range in m/s), ``steps``, ``samples_per_step``,
+        Naming ``model``, ``speed`` (with the allowed range in m/s), ``steps``, ``samples_per_step``, ``fps``,
         ``path`` / ``speeds`` or ``symmetric``; or if a pose is infeasible for the model.
     """
-    speed, steps, sps, path, symmetric, envelope = _validate(model, speed, steps, samples_per_step, path, symmetric,
+    sps, fps, symmetric = _sampling(samples_per_step, fps, symmetric)
+    speed, steps, sps, path, symmetric, envelope = _validate(model, speed, steps, sps, path, symmetric,
                                                              start, stop)
     periodic = path.is_straight and path.is_uniform and envelope is None
     plan = GaitPlan.build(model, path, speed, steps, periodic=periodic, envelope=envelope)
     phi0 = 0.0 if envelope is None else envelope.phi_first
-    n_frames = int(round((steps / 2 - phi0) * 2 * sps)) + 1
-    phi = phi0 + np.arange(n_frames) / (2 * sps)
-    solved = solve_symmetric(plan, n_frames, sps) if symmetric else solve_direct(plan, phi)
+    if fps is None:
+        n_frames = int(round((steps / 2 - phi0) * 2 * sps)) + 1
+        phi = phi0 + np.arange(n_frames) / (2 * sps)
+    else:
+        phi = _phases_at_fps(plan.progression, phi0, steps / 2, fps)
+    solved = solve_symmetric(plan, len(phi), sps) if symmetric else solve_direct(plan, phi)
     times = plan.progression.time_of_phi(phi)
     holds = (0, 0)
     if envelope is not None:
         solved, times, holds = _held(solved, times, envelope)
-    return _motion(plan, solved, phi, times, symmetric=symmetric, steps=steps, samples_per_step=sps,
-                   start=start, stop=stop, holds=holds)
+    if fps is not None:
+        times = np.arange(len(times)) / fps  # exact multiples of the frame interval, held frames included
+    return _motion(plan, solved, phi, times, symmetric=symmetric, steps=steps,
+                   samples_per_step=None if fps is not None else sps, fps=fps, start=start, stop=stop, holds=holds)
+
+
+def _sampling(samples_per_step, fps, symmetric) -> tuple[int, float | None, bool | None]:
+    """(samples per step, fps or None, symmetric) of :func:`walk`: one of the two samplings, checked; no
+    symmetry shortcut with fps."""
+    if fps is None:
+        return (DEFAULT_SAMPLES_PER_STEP if samples_per_step is None else samples_per_step), None, symmetric
+    if samples_per_step is not None:
+        raise ValueError("pass samples_per_step (frames uniform in phase) or fps (frames uniform in time), not both")
+    fps = check_range(fps, *FPS_RANGE, "fps", unit="frames per second")
+    if symmetric is True:
+        raise ValueError("symmetric must be False or None with fps (frames uniform in time do not fall on the "
+                         "same phases in every cycle)")
+    return DEFAULT_SAMPLES_PER_STEP, fps, False
+
+
+def _phases_at_fps(prog, phi0: float, phi_end: float, fps: float) -> np.ndarray:
+    """Phases of the frames at times t0 + k / fps from the first frame (phase ``phi0``) to the last at or
+    before phase ``phi_end``; ValueError unless that makes at least 2 frames."""
+    t0, t_end = (float(t) for t in prog.time_of_phi([phi0, phi_end]))
+    n = int(np.floor((t_end - t0) * fps * (1.0 + 1e-12))) + 1  # 1e-12: an end on the grid is kept
+    if n < 2:
+        raise ValueError(f"fps must give at least 2 frames over the walk's {t_end - t0:.3f} s, got {fps:g}")
+    return prog.phi_of_time(t0 + np.arange(n) / fps)
 
 
 def _envelope(model, speed, path, steps, start, stop) -> SpeedEnvelope | None:
@@ -157,7 +201,8 @@ def _validate(model, speed, steps, samples_per_step, path, symmetric, start, sto
 
 
 def _motion(plan: GaitPlan, solved: SolvedFrames, phi: np.ndarray, times: np.ndarray, *, symmetric: bool,
-            steps: int, samples_per_step: int, start: str, stop: str, holds: tuple[int, int]) -> Motion:
+            steps: int, samples_per_step: int | None, fps: float | None, start: str, stop: str,
+            holds: tuple[int, int]) -> Motion:
     """The Motion of a solved walk, with its meta (Boulic's values at the path's speed at its start)."""
     model, prog = plan.model, plan.progression
     height = plan.pelvis.height(phi)
@@ -172,7 +217,8 @@ def _motion(plan: GaitPlan, solved: SolvedFrames, phi: np.ndarray, times: np.nda
         "double_support_fraction": float(laws.double_support_fraction),
         "pelvis_height_min_m": float(height.min()), "pelvis_height_max_m": float(height.max()),
         "symmetric": bool(symmetric),
-        "uniform_time": bool(prog.path.is_uniform),
+        "uniform_time": bool(fps is not None or prog.path.is_uniform),
+        "fps": None if fps is None else float(fps),
         "steps": steps, "samples_per_step": samples_per_step,
         "start": start, "stop": stop, "held_frames_start": holds[0], "held_frames_stop": holds[1],
     }

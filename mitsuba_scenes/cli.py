@@ -70,10 +70,12 @@ def _add_render_args(p: argparse.ArgumentParser, out_default: str) -> None:
     g.add_argument("--size", default="640x480", help="image size WIDTHxHEIGHT in pixels (default 640x480)")
     g.add_argument("--out", default=out_default, help=f"output folder (default {out_default})")
     g.add_argument("--workers", type=int, default=None,
-                   help="render processes (default: the fastest for this machine)")
+                   help="render processes, 1-64 (default: the fastest for this machine)")
     g.add_argument("--overwrite", action="store_true", help="replace existing output files")
-    g.add_argument("--depth", action="store_true", help="add a depth channel Z (metres) to the EXR frames")
-    g.add_argument("--segment-ids", action="store_true", help="add a segment_id channel (uint32) to the EXRs")
+    g.add_argument("--depth", action="store_true", help="add a depth channel (depth.Z, float32 metres along the "
+                   "optical axis) to the EXR frames")
+    g.add_argument("--segment-ids", action="store_true", help="add a segment-id channel (IndexOB.X, uint32: 0 "
+                   "background, k + 1 segment k, 17 the floor) to the EXR frames")
     g.add_argument("--no-preview", action="store_true", help="skip preview.png, sequence.gif and strobe.png")
     g.add_argument("--no-floor", action="store_true", help="leave out the floor plane")
     g.add_argument("--compression", default="zip", help="EXR compression: zip (default), zstd, piz, rle, none")
@@ -150,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_motion_args(p)
     p.add_argument("--usd", default=None, help="USD file to write: .usda (text), .usdc or .usd (binary); "
                    "needs the optional extra: pip install \"walker[usd]\"")
-    p.add_argument("--camera", default="45", help="with --usd: the fixed camera of this view (45, side, front; "
+    p.add_argument("--camera", default=None, help="with --usd: the fixed camera of this view (45, side, front; "
                    "default 45) or none")
     p.add_argument("--bvh", default=None, help="BVH file to write")
     p.add_argument("--csv", default=None, help="CSV file of per-frame clinical angles (degrees) to write")
@@ -189,7 +191,11 @@ def _cmd_render(args, sweep=None) -> int:
     from .render import render_sequence
 
     width, height = parse_size(args.size)
-    check_compression(args.compression)
+    args.compression = args.compression.lower()
+    try:
+        check_compression(args.compression)
+    except ValueError as exc:
+        raise ValueError(f"--{exc}") from None
     view = sweep
     options = {}
     if sweep is None:
@@ -198,8 +204,8 @@ def _cmd_render(args, sweep=None) -> int:
         view = args.view
         if args.fixed:
             options["track"] = False
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be an integer >= 1, got {args.workers}")
+    if args.workers is not None and not 1 <= args.workers <= 64:
+        raise ValueError(f"--workers must be an integer in [1, 64], got {args.workers}")
     if not args.out.strip():
         raise ValueError("--out must name a folder, got an empty string")
     _check_out(Path(args.out))
@@ -228,8 +234,15 @@ def _frame_file_options(args) -> dict:
         raise ValueError("--no-exr needs --png (otherwise no frame would be written)")
     exr_only = [f for f, on in (("--half", args.half), ("--cryptomatte", args.cryptomatte), ("--depth", args.depth),
                                 ("--segment-ids", args.segment_ids)) if on]
+    exr_only += [f for f, on in (("--layout", args.layout != "standard"), ("--far-depth", args.far_depth is not None),
+                                 ("--owner", args.owner is not None), ("--compression", args.compression != "zip"))
+                 if on]
     if args.no_exr and exr_only:
         raise ValueError(f"{', '.join(exr_only)} only apply to EXR frames; leave them out with --no-exr")
+    if args.far_depth is not None and not args.depth:
+        raise ValueError("--far-depth sets the depth channel's background: it needs --depth")
+    if args.owner is not None and not args.owner.strip():
+        raise ValueError("--owner must name someone, got an empty string")
     return {"half": args.half, "cryptomatte": args.cryptomatte, "layout": args.layout, "far_depth": args.far_depth,
             "owner": args.owner, "png": args.png, "exr": not args.no_exr}
 
@@ -300,6 +313,9 @@ def _cmd_export(args) -> int:
     targets = [(flag, value) for flag, value in outputs if value is not None]
     if not targets:
         raise ValueError("give --usd FILE, --bvh FILE and/or --csv FILE to say what to export")
+    if args.camera is not None and args.usd is None:
+        raise ValueError("--camera is the camera of the USD file: it needs --usd")
+    args.camera = "45" if args.camera is None else args.camera
     if args.camera not in (*_VIEWS, "none"):
         raise ValueError(f"--camera must be one of {', '.join(_VIEWS)}, none; got {args.camera!r}")
     for flag, value in targets:

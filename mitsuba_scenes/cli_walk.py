@@ -80,14 +80,15 @@ def parse_speeds(text: str, n_segments: int):
 
 def parse_frames(text: str | None, n_frames: int) -> list[int] | None:
     """``--frames`` as Python slice ``START:STOP:STEP`` (any part optional, e.g. ``0:100:2``, ``::4``, ``50:``) or
-    one frame ``N`` -> the motion frame indices (None: all); ValueError naming ``--frames`` otherwise."""
+    one frame ``N`` (negative from the end) -> the motion frame indices (None: all); ValueError naming
+    ``--frames`` otherwise."""
     if text is None:
         return None
     parts = str(text).split(":")
     try:
         if len(parts) == 1:
             k = int(parts[0])
-            idx = [k] if 0 <= k < n_frames else []
+            idx = [k % n_frames] if -n_frames <= k < n_frames else []  # -1: the last frame, as in Python
         elif len(parts) <= 3:
             nums = [int(p) if p.strip() else None for p in parts]
             if len(nums) == 3 and nums[2] is not None and nums[2] <= 0:
@@ -138,8 +139,9 @@ def make_motion(args, min_frames: int = 1):
         while motion.n_frames < min_frames:
             more = max(more + 1, math.ceil(more * min_frames / motion.n_frames))
             motion = one(more)
-        print(f"walker: note: --steps raised from {steps} to {more} so the walk has the sweep's {min_frames} frames",
-              file=sys.stderr)
+        if not getattr(args, "quiet", False):
+            print(f"walker: note: --steps raised from {steps} to {more} so the walk has the sweep's {min_frames} "
+                  "frames", file=sys.stderr)
     return motion
 
 
@@ -185,6 +187,8 @@ def _load_motion(args, min_frames: int):
     if given:
         raise ValueError(f"--motion renders a saved walk as it is; leave out {', '.join(given)}")
     path = Path(args.motion)
+    if path.is_dir():
+        raise IsADirectoryError(f"--motion {str(path)!r} is a folder, not a saved walk (.npz)")
     if not path.is_file():
         raise FileNotFoundError(f"--motion {str(path)!r}: no such file")
     try:

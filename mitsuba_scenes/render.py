@@ -165,13 +165,19 @@ def _render_job(job: _Job) -> _Result:
     t2 = time.perf_counter()
     ids = aux.get("segment_id")
     names = [*job.scene.names, *(["floor"] if job.scene.floor is not None else [])]
+    new_exr = job.exr and not os.path.lexists(job.path)
     if job.exr:
         write_exr(job.path, rgba, depth=aux.get("depth"), segment_id=ids if job.segment_ids else None,
                   cryptomatte=(ids, names) if job.cryptomatte else None, attributes=job.attributes,
                   overwrite=job.overwrite, compression=job.compression, half=job.half, far_depth=job.far_depth,
                   layout=job.layout)
     if job.png_path is not None:
-        write_png(job.png_path, rgba, overwrite=job.overwrite)
+        try:
+            write_png(job.png_path, rgba, overwrite=job.overwrite)
+        except BaseException:
+            if new_exr:  # the frame is one unit: no EXR this call created stays without its PNG
+                Path(job.path).unlink(missing_ok=True)
+            raise
     t3 = time.perf_counter()
     full = to_srgb8(rgb) if job.keep_full else None
     thumb = None if job.thumb_factor is None else to_srgb8(_box_downscale(rgb, job.thumb_factor))
@@ -282,12 +288,15 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     any rendering; if rendering fails midway, the files this call created are removed again.
     """
     t_start = time.perf_counter()
+    _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports it
     if isinstance(view, Path):
         view = load_sweep(view)
     _check_flags(depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview, progress=progress,
                  floor=floor, exr=exr, png=png)
     if not (exr or png):
         raise ValueError("exr and png must not both be False (nothing would be written)")
+    if not exr and (half or cryptomatte or depth or segment_ids):
+        raise ValueError("half, cryptomatte, depth and segment_ids apply to EXR frames: leave them False with exr=False")
     exr_opts = dict(half=half, far_depth=far_depth, cryptomatte=cryptomatte, layout=layout, owner=owner)
     width, height, strobe_poses, gif_fps = _check_numbers(width, height, strobe_poses, gif_fps, compression,
                                                           **exr_opts)
@@ -399,7 +408,7 @@ def _make_jobs(motion, scenes, paths, gif_step: int, *, depth, segment_ids, over
     fps = frames_per_second(motion.times, (getattr(motion, "meta", None) or {}).get("fps"))
     base_attrs.update({} if fps is None else {"framesPerSecond": fps}, **({} if owner is None else {"owner": owner}))
     if segment_ids:
-        base_attrs["segment_names"] = [*scenes[0].names, "floor"]
+        base_attrs["segment_names"] = [*scenes[0].names, *(["floor"] if scenes[0].floor is not None else [])]
     thumb_factor = min(-(-width // GIF_MAX_WIDTH), height) if preview else None
     mid = len(scenes) // 2
     return [_Job(fs, str(p), {**base_attrs, "frame": fs.frame, "time_s": float(fs.time_s), "view": fs.view,
@@ -417,8 +426,6 @@ def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: lis
     """Render ``jobs`` (filling ``results`` in place) and the strobe scene, in this process or a pool, with
     an optional progress bar; return the strobe image (or None). In this process, the caller's Mitsuba
     variant and log level are restored afterwards."""
-    if workers > 1:
-        _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports
     bar = None
     if progress:
         from tqdm import tqdm

@@ -92,9 +92,9 @@ def test_sweep_command_renders_the_shots(tmp_path):
     (["render", "--view", "top"], ["--view must be one of 45, side, front", "'top'"]),
     (["render", "--size", "640x"], ["--size must be WIDTHxHEIGHT", "'640x'"]),
     (["render", "--size", "0x480"], ["--size must have width and height in [1, 16384]"]),
-    (["render", "--workers", "0"], ["--workers must be an integer >= 1"]),
+    (["render", "--workers", "0"], ["--workers must be an integer in [1, 64]"]),
     (["render", "--steps", "0"], ["--steps must be an integer >= 1"]),
-    (["render", "--compression", "jpeg"], ["compression must be one of"]),
+    (["render", "--compression", "jpeg"], ["--compression must be one of"]),
     (["render", "--speed", "fast"], ["--speed", "invalid float value"]),
     (["render", "--frobnicate"], ["unrecognized arguments: --frobnicate"]),
     (["dance"], ["invalid choice: 'dance'"]),
@@ -112,8 +112,15 @@ def test_sweep_command_renders_the_shots(tmp_path):
     (["render", "--frames", "5000:"], ["--frames '5000:' selects no frame of the walk's"]),
     (["render", "--motion", "missing.npz"], ["--motion 'missing.npz': no such file"]),
     (["render", "--layout", "nuke"], ["--layout must be one of standard, blender", "'nuke'"]),
-    (["render", "--far-depth", "-1"], ["--far-depth must be a finite depth > 0 in metres"]),
-    (["render", "--far-depth", "inf"], ["--far-depth must be a finite depth > 0 in metres"]),
+    (["render", "--workers", "65"], ["--workers must be an integer in [1, 64]"]),
+    (["render", "--compression", "lzma"], ["--compression must be one of"]),
+    (["render", "--far-depth", "1e10"], ["--far-depth", "needs --depth"]),
+    (["render", "--owner", " "], ["--owner must name someone"]),
+    (["render", "--png", "--no-exr", "--layout", "blender"], ["--layout only apply to EXR frames"]),
+    (["export", "--bvh", "w.bvh", "--camera", "side"], ["--camera is the camera of the USD file: it needs --usd"]),
+    (["render", "--motion", "."], ["--motion '.' is a folder"]),
+    (["render", "--depth", "--far-depth", "-1"], ["--far-depth must be a finite depth > 0 in metres"]),
+    (["render", "--depth", "--far-depth", "inf"], ["--far-depth must be a finite depth > 0 in metres"]),
     (["render", "--no-exr"], ["--no-exr needs --png"]),
     (["render", "--png", "--no-exr", "--half", "--depth"], ["--half, --depth only apply to EXR frames"]),
     (["export", "--bvh", "w.bvh", "--motion", "w.npz", "--speed", "1.1"], ["--motion renders a saved walk",
@@ -312,6 +319,7 @@ def test_walks_from_and_into_standing(tmp_path, capsys):
 def test_render_along_waypoints_a_frame_range_quietly(tmp_path, capsys):
     out = tmp_path / "path"
     argv = ["render", "--waypoints", "0,0 3,0 4.5,1.5", "--speeds", "1.3,1.0", "--steps", "4", "--frames", "0:20:5",
+            "--compression", "ZIP",
             "--size", "32x24", "--workers", "1", "--no-preview", "--quiet", "--out", str(out)]
     assert main(argv) == 0
     captured = capsys.readouterr()
@@ -354,9 +362,10 @@ def test_a_sweep_longer_than_the_walk_gets_more_steps_not_denser_frames(capsys):
     assert f"--steps raised from 1 to {m.meta['steps']}" in capsys.readouterr().err
     short = make_motion(args, min_frames=2)
     assert short.meta["steps"] == 1 and short.meta["fps"] == 30.0
-    args = build_parser().parse_args(["sweep", "45", "--steps", "1", "--samples-per-step", "10"])
+    args = build_parser().parse_args(["sweep", "45", "--steps", "1", "--samples-per-step", "10", "--quiet"])
     m = make_motion(args, min_frames=45)
     assert m.meta["samples_per_step"] == 10 and m.n_frames >= 45
+    assert capsys.readouterr().err == ""  # --quiet: errors only
 
 
 def test_plot_and_export_accept_the_message_flags(tmp_path, capsys):
@@ -411,3 +420,15 @@ def test_render_compositor_frames_and_png(tmp_path, capsys):
                  "--no-exr"]) == 0
     assert "wrote 1 PNG frame(s)" in capsys.readouterr().out
     assert [p.name for p in (tmp_path / "p").iterdir()] == ["frame_0003.png"]
+
+
+def test_parse_frames_reads_python_slices():
+    from mitsuba_scenes.cli_walk import parse_frames
+
+    assert parse_frames(None, 10) is None
+    assert parse_frames("0:10:3", 10) == [0, 3, 6, 9] and parse_frames("::4", 10) == [0, 4, 8]
+    assert parse_frames("7:", 10) == [7, 8, 9] and parse_frames("-2:", 10) == [8, 9]
+    assert parse_frames("4", 10) == [4] and parse_frames("-1", 10) == [9]
+    for bad in ("10", "-11", "3:3", "1:2:0", "1:2:-1", "a", "1:2:3:4"):
+        with pytest.raises(ValueError, match="--frames"):
+            parse_frames(bad, 10)

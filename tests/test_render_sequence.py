@@ -424,30 +424,37 @@ _SCRIPT = """import walker
 from mitsuba_scenes import render_sequence
 
 motion = walker.walk(walker.HumanModel(), 1.3, 1, samples_per_step=2)
-{guard}render_sequence(motion, "out", "45", 32, 24, frames=[0, 1], workers=2)
+{first}{guard}render_sequence(motion, "out", "45", 32, 24, frames=[0, 1], workers=2)
 """
 
+#: A render in this process before the pooled one: the spawn workers must not redo it either.
+_FIRST = 'render_sequence(motion, "first", "45", 16, 12, frames=[0], workers=1, preview=False, progress=False)\n'
 
-def _run_script(folder: Path, guard: bool):
+
+def _run_script(folder: Path, guard: bool, first: bool = False):
     import os
     import subprocess
     import sys
 
-    (folder / "script.py").write_text(_SCRIPT.format(guard='if __name__ == "__main__":\n    ' if guard else ""))
+    (folder / "script.py").write_text(_SCRIPT.format(guard='if __name__ == "__main__":\n    ' if guard else "",
+                                                     first=_FIRST if first else ""))
     root = str(Path(__file__).resolve().parents[1])
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
     return subprocess.run([sys.executable, "script.py"], cwd=folder, env=env, capture_output=True, text=True,
                           timeout=60)
 
 
-def test_a_script_without_the_main_guard_gets_one_clear_error(tmp_path):
-    run = _run_script(tmp_path, guard=False)
+@pytest.mark.parametrize("first", [False, True], ids=["pool-only", "after-a-serial-render"])
+def test_a_script_without_the_main_guard_gets_one_clear_error(tmp_path, first):
+    run = _run_script(tmp_path, guard=False, first=first)
     err = run.stderr
+    assert "FileExistsError" not in err  # no worker re-ran the first render
     assert run.returncode != 0
     assert "MainGuardError" in err and 'if __name__ == "__main__":' in err and "workers=1" in err, err
     assert "script.py" in err and "BrokenProcessPool" in err  # raised from the pool's error
     assert "bootstrapping phase" not in err and err.count("Traceback") <= 2 and len(err.splitlines()) < 40, err
-    assert not [p for p in tmp_path.rglob("*") if p.is_file() and p.name != "script.py"]
+    left = [p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file()]
+    assert sorted(left) == sorted(["script.py", *(["first/frame_0000.exr"] if first else [])])
 
 
 def test_the_same_script_with_the_main_guard_renders(tmp_path):
@@ -579,6 +586,8 @@ def test_png_frames_beside_or_instead_of_exr(motion, tmp_path):
         np.testing.assert_array_equal(np.asarray(png), px)
     with pytest.raises(ValueError, match="exr and png must not both be False"):
         render_sequence(motion, tmp_path / "none", exr=False)
+    with pytest.raises(ValueError, match="half, cryptomatte, depth and segment_ids apply to EXR frames"):
+        render_sequence(motion, tmp_path / "none", exr=False, png=True, half=True)
     assert not (tmp_path / "none").exists()
 
 
@@ -606,3 +615,22 @@ def test_every_output_honours_the_umask(motion, tmp_path, umask, mode):
     assert {p.suffix for p in files} == {".exr", ".png", ".gif"}
     assert {p.name: oct(p.stat().st_mode & 0o777) for p in files + pooled} == \
         {p.name: oct(mode) for p in files + pooled}
+
+
+def test_a_failed_png_takes_its_frames_exr_with_it(motion, tmp_path, monkeypatch):
+    """A frame is its EXR and its PNG: when the PNG of the third frame fails, no file of this call is left."""
+    calls = []
+    real = render_mod.write_png
+
+    def failing(path, *args, **kwargs):
+        calls.append(path)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device", str(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(render_mod, "write_png", failing)
+    out = tmp_path / "f"
+    with pytest.raises(OSError, match="No space left"):
+        render_sequence(motion, out, "45", 16, 12, frames=[0, 1, 2, 3], workers=1, progress=False, preview=False,
+                        png=True)
+    assert len(calls) == 3 and list(out.iterdir()) == []

@@ -27,6 +27,7 @@ def model():
     ({"symmetric": "yes"}, "symmetric must be"),
     ({"fps": 0.5, "samples_per_step": None}, r"fps must be in \[1, 1000\] frames per second"),
     ({"fps": "fast", "samples_per_step": None}, "fps must be a number"),
+    ({"fps": True, "samples_per_step": None}, "fps must be a number of frames per second, got True"),
     ({"fps": 30.0}, "pass samples_per_step .* or fps .*, not both"),
     ({"fps": 30.0, "samples_per_step": None, "symmetric": True}, "symmetric must be False or None with fps"),
     ({"fps": 1.0, "samples_per_step": None, "steps": 1}, "fps must give at least 2 frames"),
@@ -85,11 +86,21 @@ def test_fps_with_a_speed_change_advances_by_the_local_speed(model):
     assert early == pytest.approx(1.0, rel=0.05) and late == pytest.approx(1.6, rel=0.05)
 
 
-def test_fps_from_and_into_standing_holds_at_the_frame_rate(model):
-    m = walker.walk(model, 1.3, 6, start="standing", stop="standing", fps=30.0)
-    np.testing.assert_array_equal(m.times, np.arange(m.n_frames) / 30.0)
-    assert m.meta["held_frames_start"] == 15 and m.meta["held_frames_stop"] == 15
-    np.testing.assert_array_equal(m.centers[0], m.centers[14])
+@pytest.mark.parametrize("fps", [24.0, 30.0])
+def test_fps_from_and_into_standing_holds_the_standing_poses(model, fps):
+    """The holds last HOLD_S at the frame rate and show the standing poses themselves: the first and last
+    frames equal those of the phase-sampled walk (the end between two frames is not frozen mid-step)."""
+    m = walker.walk(model, 1.3, 6, start="standing", stop="standing", fps=fps)
+    ref = walker.walk(model, 1.3, 6, start="standing", stop="standing")
+    np.testing.assert_array_equal(m.times, np.arange(m.n_frames) / fps)
+    held = round(0.5 * fps)
+    assert m.meta["held_frames_start"] == held and m.meta["held_frames_stop"] == held
+    for k in (0, -1):
+        np.testing.assert_allclose(m.centers[k], ref.centers[k], rtol=0, atol=1e-9)
+        for key in walker.JOINT_GROUPS:
+            np.testing.assert_allclose(m.joints[key][k], ref.joints[key][k], rtol=0, atol=1e-9)
+        assert m.contact["right"][k] and m.contact["left"][k]
+    np.testing.assert_array_equal(m.centers[-held:], np.broadcast_to(m.centers[-1], m.centers[-held:].shape))
 
 
 # ------------------------------------------------------------------------------------------- contract

@@ -88,9 +88,9 @@ def walk(model: HumanModel, speed, steps, samples_per_step=None, path=None, *, s
         n_frames = int(round((steps / 2 - phi0) * 2 * sps)) + 1
         phi = phi0 + np.arange(n_frames) / (2 * sps)
     else:
-        phi = _phases_at_fps(plan.progression, phi0, steps / 2, fps)
+        phi = _phases_at_fps(plan.progression, phi0, steps / 2, fps, envelope is not None and envelope.stop)
     solved = solve_symmetric(plan, len(phi), sps) if symmetric else solve_direct(plan, phi)
-    times = plan.progression.time_of_phi(phi)
+    times = plan.progression.time_of_phi(phi) if fps is None else np.arange(len(phi)) / fps
     holds = (0, 0)
     if envelope is not None:
         solved, times, holds = _held(solved, times, envelope)
@@ -107,6 +107,8 @@ def _sampling(samples_per_step, fps, symmetric) -> tuple[int, float | None, bool
         return (DEFAULT_SAMPLES_PER_STEP if samples_per_step is None else samples_per_step), None, symmetric
     if samples_per_step is not None:
         raise ValueError("pass samples_per_step (frames uniform in phase) or fps (frames uniform in time), not both")
+    if isinstance(fps, (bool, np.bool_)):
+        raise ValueError(f"fps must be a number of frames per second, got {fps!r}")
     fps = check_range(fps, *FPS_RANGE, "fps", unit="frames per second")
     if symmetric is True:
         raise ValueError("symmetric must be False or None with fps (frames uniform in time do not fall on the "
@@ -114,14 +116,19 @@ def _sampling(samples_per_step, fps, symmetric) -> tuple[int, float | None, bool
     return DEFAULT_SAMPLES_PER_STEP, fps, False
 
 
-def _phases_at_fps(prog, phi0: float, phi_end: float, fps: float) -> np.ndarray:
+def _phases_at_fps(prog, phi0: float, phi_end: float, fps: float, stop: bool) -> np.ndarray:
     """Phases of the frames at times t0 + k / fps from the first frame (phase ``phi0``) to the last at or
-    before phase ``phi_end``; ValueError unless that makes at least 2 frames."""
+    before phase ``phi_end``; with ``stop`` (a walk into standing) one more frame, the first after the end,
+    shows the standing pose of ``phi_end`` (the figure stands from then on; the hold repeats it). ValueError
+    unless that makes at least 2 frames."""
     t0, t_end = (float(t) for t in prog.time_of_phi([phi0, phi_end]))
     n = int(np.floor((t_end - t0) * fps * (1.0 + 1e-12))) + 1  # 1e-12: an end on the grid is kept
     if n < 2:
         raise ValueError(f"fps must give at least 2 frames over the walk's {t_end - t0:.3f} s, got {fps:g}")
-    return prog.phi_of_time(t0 + np.arange(n) / fps)
+    phi = prog.phi_of_time(t0 + np.arange(n) / fps)
+    if stop and phi[-1] < phi_end:
+        phi = np.append(phi, phi_end)
+    return phi
 
 
 def _envelope(model, speed, path, steps, start, stop) -> SpeedEnvelope | None:

@@ -14,10 +14,11 @@ import math
 import weakref
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Mapping
+from typing import Mapping, NamedTuple
 
 import numpy as np
 
+from walker.motion import Motion
 from walker.validation import check_int, check_range, check_shape, check_vector3
 
 __all__ = ["Camera", "MAX_IMAGE_SIDE", "ViewSpec", "VIEWS", "CAMERA_OPTIONS", "DEFAULT_FOV_DEG", "DEFAULT_FILL",
@@ -25,6 +26,11 @@ __all__ = ["Camera", "MAX_IMAGE_SIDE", "ViewSpec", "VIEWS", "CAMERA_OPTIONS", "D
 
 #: Largest image width or height, pixels.
 MAX_IMAGE_SIDE = 16384
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two (3,) vectors (np.cross costs ~15 us a call; describe() makes several per frame)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,16 +72,16 @@ class Camera:
         if np.linalg.norm(fwd) < 1e-9:
             raise ValueError("target must differ from eye (zero view direction)")
         f = fwd / np.linalg.norm(fwd)
-        if np.linalg.norm(self.up) < 1e-12 or np.linalg.norm(np.cross(f, self.up)) < 1e-9 * np.linalg.norm(self.up):
+        if np.linalg.norm(self.up) < 1e-12 or np.linalg.norm(_cross(f, self.up)) < 1e-9 * np.linalg.norm(self.up):
             raise ValueError("up must be non-zero and not parallel to the view direction target - eye")
 
     def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Unit (forward f, right r, image-up v) in {W}: f = (t-o)/|t-o|, r = f x up normalised, v = r x f."""
         f = self.target - self.eye
         f = f / np.linalg.norm(f)
-        r = np.cross(f, self.up)
+        r = _cross(f, self.up)
         r = r / np.linalg.norm(r)
-        return f, r, np.cross(r, f)
+        return f, r, _cross(r, f)
 
     def tan_half_fov(self) -> tuple[float, float]:
         """(tx, ty): tangents of the horizontal and vertical half field of view (square pixels)."""
@@ -145,12 +151,18 @@ _Z = np.array([0.0, 0.0, 1.0])
 _CORNER_BITS = np.array([[(c >> k) & 1 for k in range(3)] for c in range(8)], dtype=bool)
 
 
+def _check_motion(motion) -> None:
+    if not isinstance(motion, Motion):
+        raise ValueError(f"motion must be a walker.Motion, got {type(motion).__name__}")
+
+
 def walk_direction(motion) -> np.ndarray:
     """Unit horizontal (3,) walking direction in {W}: from the first to the last {B} origin.
 
     Falls back to the horizontal part of {B}'s x axis (forward) at frame 0 for a walk that does not move,
     and to +x if that is vertical.
     """
+    _check_motion(motion)
     p = motion.body[:, :3, 3]
     d = p[-1] - p[0]
     d[2] = 0.0
@@ -175,30 +187,54 @@ def figure_bounds(motion) -> tuple[np.ndarray, np.ndarray]:
 
     Exact for ellipsoids: the half extent along world axis i is sqrt(sum_k (R_ik a_k)^2).
     """
+    _check_motion(motion)
     half = _half_extents(motion)
     return (motion.centers - half).min(axis=1), (motion.centers + half).max(axis=1)
 
 
 def figure_height(motion) -> float:
     """Highest point of the figure over the whole walk, metres above the floor (at least 0.1)."""
-    return _walk_framing(motion)[1]
+    return _walk_framing(motion).top
 
 
-# A Motion is immutable data; its walk-wide framing (direction, top, bounds) is computed once per motion, not
-# once per described frame (on a 5000-frame walk that was 2-12 ms a frame).
+class _Framing(NamedTuple):
+    """What framing a walk needs from all its frames: computed once per motion by :func:`_walk_framing`."""
+
+    direction: np.ndarray  # (3,) unit horizontal walking direction (walk_direction)
+    top: float             # figure height over the walk, metres (figure_height)
+    lo: np.ndarray         # (3,) walk-wide figure bounds, metres
+    hi: np.ndarray
+    body_lo: np.ndarray    # (3,) walk-wide bounds of the {B} origin, metres (floor_extent)
+    body_hi: np.ndarray
+    arrays: tuple          # the motion's arrays the values came from (a Motion whose field was swapped is redone)
+
+
+# A Motion is immutable data (a frozen dataclass compared by identity), so its walk-wide framing is computed
+# once per motion, not once per described frame: a describe() that scanned all F frames made describing a
+# walk O(F^2) (4.9 ms a frame at 100,000 frames). The cache holds the motion weakly (an entry goes when the
+# motion goes) and its entry is redone if a field was replaced; arrays changed in place are not detected.
 _FRAMING: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def _walk_framing(motion) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """(walking direction (3,), figure height m, walk-wide bounds lo (3,), hi (3,)) of ``motion``."""
+def _framed_arrays(motion) -> tuple:
+    return (motion.centers, motion.rotations, motion.semi_axes, motion.body)
+
+
+def _walk_framing(motion) -> _Framing:
+    """The walk-wide :class:`_Framing` of ``motion`` (cached per motion)."""
+    _check_motion(motion)
+    arrays = _framed_arrays(motion)
     try:
-        return _FRAMING[motion]
+        cached = _FRAMING[motion]
+        if all(a is b for a, b in zip(cached.arrays, arrays)):
+            return cached
     except (KeyError, TypeError):
         pass
     half = _half_extents(motion)
     top = max(float((motion.centers[..., 2] + half[..., 2]).max()), 0.1)
-    out = (walk_direction(motion), top, (motion.centers - half).min(axis=(0, 1)),
-           (motion.centers + half).max(axis=(0, 1)))
+    p = motion.body[:, :3, 3]
+    out = _Framing(walk_direction(motion), top, (motion.centers - half).min(axis=(0, 1)),
+                   (motion.centers + half).max(axis=(0, 1)), p.min(axis=0), p.max(axis=0), arrays)
     try:
         _FRAMING[motion] = out
     except TypeError:  # an object that cannot be weakly referenced: no caching
@@ -208,7 +244,7 @@ def _walk_framing(motion) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
 
 def _eye_direction(direction: np.ndarray, azimuth_deg: float, elevation_deg: float) -> np.ndarray:
     az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
-    right = np.cross(direction, _Z)
+    right = _cross(direction, _Z)
     horiz = math.cos(az) * direction + math.sin(az) * right
     return math.cos(el) * horiz + math.sin(el) * _Z
 
@@ -221,7 +257,7 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
 
     Parameters
     ----------
-    motion : walker.Motion; frame : frame index (validated by the caller).
+    motion : walker.Motion; frame : frame index in [0, motion.n_frames - 1].
     view : a key of :data:`VIEWS`.
     width, height : pixels.
     track : True: target above this frame's {B} origin; False: one fixed camera for the whole walk.
@@ -236,7 +272,8 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
     Raises
     ------
     ValueError
-        for an unknown ``view`` (listing the allowed values) or out-of-range options.
+        for what is not a Motion, an unknown ``view`` (listing the allowed values), a frame or option out of
+        range.
     """
     if not isinstance(view, str) or view not in VIEWS:
         raise ValueError(f"view must be one of {', '.join(repr(v) for v in VIEWS)}, a Camera or a tuple "
@@ -250,7 +287,8 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
                                                                        "elevation_deg", unit="degrees")
     fov = check_range(fov_deg, 0.0, 180.0, "fov_deg", unit="degrees", lo_open=True, hi_open=True)
     fill = check_range(fill, 0.0, 1.0, "fill", lo_open=True)
-    direction, height_m, walk_lo, walk_hi = _walk_framing(motion)
+    direction, height_m, walk_lo, walk_hi = _walk_framing(motion)[:4]
+    frame = check_int(frame, 0, "frame", motion.n_frames - 1)
     eye_dir = _eye_direction(direction, az, el)
     if track:
         origin = motion.body[frame, :3, 3]
@@ -272,9 +310,9 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
     # The eye moves along eye_dir, so the camera axes are fixed: a corner q (relative to the target) has
     # depth q.f + dist and NDC x = (q.r) / (depth tx); solve |NDC| <= fill for the smallest dist.
     f = -eye_dir
-    r = np.cross(f, _Z)
+    r = _cross(f, _Z)
     r /= np.linalg.norm(r)
-    v = np.cross(r, f)
+    v = _cross(r, f)
     q = np.where(_CORNER_BITS, walk_hi, walk_lo) - target
     qf = q @ f
     need = np.maximum(np.abs(q @ r) / (max(fill, 0.9) * tx), np.abs(q @ v) / (fill * ty)) - qf
@@ -308,10 +346,10 @@ def floor_extent(motion, camera_distance_m: float) -> tuple[np.ndarray, float]:
     """Floor centre (3,) on z = 0 under the middle of the walk, and its half size in metres.
 
     The half size covers the walk plus ten camera distances, so from the named views the floor's far edge
-    stays near or above the horizon.
+    stays near or above the horizon. The walk's extent is computed once per motion (``_walk_framing``).
     """
-    p = motion.body[:, :3, 3]
-    lo, hi = p.min(axis=0), p.max(axis=0)
+    framing = _walk_framing(motion)
+    lo, hi = framing.body_lo, framing.body_hi
     center = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.0])
     half = 0.5 * float(max(hi[0] - lo[0], hi[1] - lo[1])) + 10.0 * camera_distance_m + 2.0
     return center, half

@@ -42,6 +42,17 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise _UsageError(f"{message} (see '{self.prog} --help')")
 
+    def parse_args(self, args=None, namespace=None):
+        parsed = super().parse_args(args, namespace)
+        for flag in ("out", "bvh", "csv", "usd", "motion", "shots"):
+            value = getattr(parsed, flag, None)
+            if isinstance(value, str):
+                try:
+                    value.encode("utf-8")
+                except UnicodeEncodeError:  # undecodable bytes in the name (os.fsdecode's surrogate escapes)
+                    raise _UsageError(f"--{flag} must be a UTF-8 file name, got {value!r}") from None
+        return parsed
+
 
 def parse_size(text: str) -> tuple[int, int]:
     """``"640x480"`` -> (640, 480); ValueError naming ``--size`` and the allowed form otherwise."""
@@ -170,9 +181,13 @@ def _check_new_file(path: Path, overwrite: bool, flag: str) -> None:
         raise FileExistsError(f"{flag} {str(path)!r} already exists; add --overwrite to replace it") from None
     except (FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError, ValueError) as exc:
         raise type(exc)(f"{flag}: {exc}") from None
+    except OSError as exc:  # a name too long, a loop of links, ...
+        raise _OutputError(f"{flag} {str(path)!r}: {exc.strerror or exc}") from None
 
 
 def _summary(files: list[Path], out_dir: Path, stream) -> None:
+    """The job's files (``render_sequence``'s list; its ``kept``: those an earlier run of the job wrote)."""
+    kept = set(getattr(files, "kept", ()))
     is_frame = [p.name.startswith("frame_") for p in files]
     others = [p for p, f in zip(files, is_frame) if not f]
     total = sum(p.stat().st_size for p in files)
@@ -180,9 +195,11 @@ def _summary(files: list[Path], out_dir: Path, stream) -> None:
         frames = [p for p, f in zip(files, is_frame) if f and p.suffix == suffix]
         if frames:
             span = frames[0].name if len(frames) == 1 else f"{frames[0].name} .. {frames[-1].name}"
-            print(f"wrote {len(frames)} {kind} frame(s) to {out_dir}/: {span}", file=stream)
+            n_kept = sum(p in kept for p in frames)
+            note = f" ({n_kept} kept from an earlier run)" if n_kept else ""
+            print(f"wrote {len(frames)} {kind} frame(s) to {out_dir}/: {span}{note}", file=stream)
     for p in others:
-        print(f"wrote {p}", file=stream)
+        print(f"wrote {p}" + (" (kept from an earlier run)" if p in kept else ""), file=stream)
     print(f"{len(files)} file(s), {total / 1e6:.1f} MB", file=stream)
 
 
@@ -212,6 +229,7 @@ def _cmd_render(args, sweep=None) -> int:
     files_opts = _frame_file_options(args)
     motion = make_motion(args, min_frames=sweep.fixed_frames + 1 if sweep is not None else 1)
     frames = parse_frames(getattr(args, "frames", None), motion.n_frames)
+    args.workers = _fit_workers(args, width, height)
     with _os_errors("--out", args.out):
         files = render_sequence(motion, Path(args.out), view, width, height, frames, workers=args.workers,
                                 depth=args.depth, segment_ids=args.segment_ids, overwrite=args.overwrite,
@@ -220,6 +238,20 @@ def _cmd_render(args, sweep=None) -> int:
     if not args.quiet:
         _summary(files, Path(args.out), sys.stdout)
     return 0
+
+
+def _fit_workers(args, width: int, height: int) -> int | None:
+    """``--workers`` capped to the cores and the memory here (``_spawn.fitting_workers``), with a one-line note
+    on stderr (none with --quiet); the default (None) and 1 as they are."""
+    if args.workers is None or args.workers == 1:
+        return args.workers
+    from ._spawn import fitting_workers
+
+    n, why = fitting_workers(args.workers, width, height, args.depth or args.segment_ids or args.cryptomatte)
+    if why is not None and not args.quiet:
+        print(f"walker: note: rendering with {n} worker{'s' if n > 1 else ''}, not --workers {args.workers}: "
+              f"{why}", file=sys.stderr)
+    return n
 
 
 def _frame_file_options(args) -> dict:
@@ -373,7 +405,19 @@ def main(argv=None) -> int:
     """Run the ``walker`` command line with ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
     0 on success (and for ``--help``), 2 for bad input with one ``walker: error: ...`` line on stderr.
+    SIGTERM and SIGHUP stop it as Ctrl-C does (the same cleanup, one line on stderr; ``_spawn.terminating_signals``,
+    not where they are ignored, e.g. under nohup), and the exit code is 128 + the signal's number: 130 for
+    SIGINT, 143 for SIGTERM, 129 for SIGHUP. Render workers die with this process, even on SIGKILL.
     """
+    from ._spawn import Terminated, terminating_signals
+
+    code = 1
+    with terminating_signals() as caught, contextlib.suppress(Terminated):  # one that arrives as _main returns
+        code = _main(argv)
+    return code if caught.signum is None else 128 + caught.signum
+
+
+def _main(argv) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -387,13 +431,26 @@ def main(argv=None) -> int:
         message = " ".join(str(exc).split())
         print(f"walker: error: {message}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("walker: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:  # a render's exception says what it kept (render_sequence)
+        kept = getattr(exc, "frames_kept", None)
+        where = "" if kept is None else (f": {kept} of {exc.frames_total} frames kept in {exc.out_dir}/; run the "
+                                         "same command again to resume")
+        print(f"walker: interrupted{where}", file=sys.stderr)
         return 130
     except (MemoryError, BrokenProcessPool) as exc:
         print(f"walker: error: rendering failed ({type(exc).__name__}: a worker ran out of memory or died); "
               "try a smaller --size or --workers 1", file=sys.stderr)
         return 1
+    except OSError as exc:  # any other refusal of the system (name too long, read-only, ...): one line
+        print(f"walker: error: {_os_error_text(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _os_error_text(exc: OSError) -> str:
+    """``'path': reason`` of an OSError, the path shown with Python's escapes (it may not be printable)."""
+    where = next((f for f in (exc.filename, exc.filename2) if f is not None), None)
+    reason = exc.strerror or str(exc)
+    return f"{str(where)!r}: {reason}" if where is not None else reason
 
 
 if __name__ == "__main__":

@@ -34,7 +34,10 @@ attribute as 32-bit), ``camera_eye``, ``camera_target``, ``camera_up`` (float64 
 
 from __future__ import annotations
 
+import errno
 import math
+import os
+import struct
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -47,6 +50,7 @@ from walker.files import check_target, write_atomic
 from walker.validation import check_int, check_range
 
 from . import cryptomatte as crypto
+from ._exr_input import checked_path, decode_exr
 
 __all__ = ["EXRImage", "COMPRESSIONS", "LAYOUTS", "write_exr", "read_exr", "camera_attributes",
            "check_compression", "check_layout", "check_far_depth", "world_to_camera", "world_to_ndc",
@@ -286,6 +290,11 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
         raise ValueError(f"half must be True or False, got {half!r}")
     far_depth = check_far_depth(far_depth)
     path = check_target(path, overwrite)
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise ValueError(f"path {str(path)!r} must be valid UTF-8 text (the OpenEXR library takes only such "
+                         "names)") from None
     channels, crypto_attrs = _channels(rgb, alpha, depth, segment_id, cryptomatte, half=bool(half),
                                        far_depth=far_depth, layout=layout)
     header = {"compression": _compression_flag(OpenEXR, compression), "type": OpenEXR.scanlineimage}
@@ -295,8 +304,20 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
                              f"(reserved: {', '.join(_RESERVED)})")
         header[key] = np.ascontiguousarray(value) if isinstance(value, np.ndarray) else value
     threads = OpenEXR.global_thread_count()  # use the OpenEXR pool if the caller enabled it
-    return write_atomic(path, lambda tmp: OpenEXR.File(header, channels, num_threads=threads).write(tmp),
+    return write_atomic(path, lambda tmp: _write_file(OpenEXR.File(header, channels, num_threads=threads), tmp, path),
                         overwrite=overwrite, to_path=True)
+
+
+def _write_file(exr_file, tmp: str, path: Path) -> None:
+    """``exr_file.write(tmp)``, its failures as OSError naming ``path``: the OpenEXR binding reports a full
+    disk, a file-size limit or an I/O error as RuntimeError ("Failed to write pixel data ... File too large")."""
+    try:
+        exr_file.write(tmp)
+    except RuntimeError as exc:
+        reason = str(exc).rstrip(".").rsplit(". ", 1)[-1] or str(exc)
+        code = next((c for c in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS) if os.strerror(c) in str(exc)),
+                    errno.EIO)
+        raise OSError(code, f"could not write the EXR file: {reason}", str(path)) from exc
 
 
 def _find(chans: Mapping[str, np.ndarray], exact: tuple[str, ...], suffix: str) -> str | None:
@@ -312,32 +333,50 @@ def read_exr(path) -> EXRImage:
     ``<layer>.Combined.R/G/B``; depth as ``depth.Z``, ``<layer>.Depth.Z`` or ``Z``; ids as ``IndexOB.X``,
     ``<layer>.IndexOB.X`` or ``segment_id``), decoding its first Cryptomatte type if it has one.
 
+    The file is checked before its pixels are decoded: a regular file starting with the OpenEXR magic
+    number, whose header (read alone first) declares a data window of at most 4 GiB at 4 bytes a channel
+    sample (``_exr_input.MAX_READ_BYTES``). Every channel read must cover the whole data window; depth
+    comes back as float32, ids as uint32.
+
     Raises
     ------
-    FileNotFoundError if ``path`` does not exist; ValueError if it has no R, G, B channels.
+    FileNotFoundError
+        ``path`` does not exist.
+    IsADirectoryError
+        ``path`` is a folder.
+    ValueError
+        Naming ``path``: not a regular file, empty, not an EXR file, truncated or corrupt (whatever the
+        OpenEXR library reports, as RuntimeError or otherwise, is wrapped), a frame too big, no R, G, B
+        channels, channels of other sizes or types than above, a corrupt Cryptomatte manifest.
     """
-    import OpenEXR
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no EXR file at {str(path)!r}")
-    with OpenEXR.File(str(path), separate_channels=True) as f:
-        chans = {name: np.array(c.pixels) for name, c in f.channels().items()}
-        header = dict(f.header())
+    path = checked_path(path)
+    chans, header = decode_exr(path)
     red = _find(chans, ("R",), ".Combined.R")
     prefix = "" if red is None else red[:-1]
     missing = [c for c in "RGB" if prefix + c not in chans]
     if missing:
         raise ValueError(f"{str(path)!r} has no {', '.join(missing)} channel(s); channels: {sorted(chans)}")
+    hw = chans[prefix + "R"].shape
+    bad = sorted(name for name, c in chans.items() if c.shape != hw)
+    if bad:
+        raise ValueError(f"{str(path)!r} has channels {bad} of another size than R's {hw} (subsampled?)")
     rgb = np.stack([chans[prefix + c] for c in "RGB"], axis=-1).astype(np.float32, copy=False)
     alpha = chans.get(prefix + "A")
     depth = _find(chans, ("depth.Z",), ".Depth.Z") or ("Z" if "Z" in chans else None)
     ids = _find(chans, ("IndexOB.X",), ".IndexOB.X") or ("segment_id" if "segment_id" in chans else None)
+    for name, kind in ((depth, "f"), (ids, "u")):
+        if name is not None and chans[name].dtype.kind != kind:
+            raise ValueError(f"{str(path)!r} has channel {name!r} of type {chans[name].dtype}, expected "
+                             f"{'float' if kind == 'f' else 'uint32'}")
     attrs = {k: v for k, v in header.items() if k not in _RESERVED}
-    return EXRImage(rgb=rgb, depth=None if depth is None else chans[depth],
+    try:
+        matte = crypto.decode(chans, attrs)
+    except (ValueError, TypeError, AttributeError, KeyError, struct.error) as exc:
+        raise ValueError(f"{str(path)!r} has a corrupt Cryptomatte layer: {exc}") from exc
+    return EXRImage(rgb=rgb, depth=None if depth is None else chans[depth].astype(np.float32, copy=False),
                     segment_id=None if ids is None else chans[ids], attributes=attrs,
                     alpha=None if alpha is None else alpha.astype(np.float32, copy=False),
-                    cryptomatte=crypto.decode(chans, attrs))
+                    cryptomatte=matte)
 
 
 #: Compressed bytes per pixel of a frame per (compression, half): (beta, colour, depth, ids, Cryptomatte),

@@ -13,6 +13,12 @@ log level are as they were afterwards.
 Sensor, sampler and integrator follow paper Section 5: a pinhole camera, one ray through each pixel centre
 (``stratified`` 1 spp, jitter off, ``box`` filter; deterministic), one point light at the eye, Lambertian
 surfaces, first-order rays plus one shadow ray (``direct``, emitter_samples 1, bsdf_samples 0).
+
+Float32: Mitsuba stores positions and transforms in float32 (spacing 6e-8 m at 1 m, 0.06 m at 1e6 m), so
+:func:`scene_dict_from` expresses the scene relative to the camera eye (the sensor and the light sit at the
+dict's origin), the differences taken in float64: a frame renders the same image at 0 m as at 1e6 m (checked
+in ``tests/test_render_regression.py``; in {W} it differed from the reference on 1 % of the pixels at 1.5 km).
+Positions beyond ``walker.path.MAX_COORDINATE_M`` (or not finite) are refused with a ValueError.
 """
 
 from __future__ import annotations
@@ -20,6 +26,9 @@ from __future__ import annotations
 import contextlib
 
 import numpy as np
+
+from walker.path import MAX_COORDINATE_M
+from walker.validation import check_vector3
 
 from .scene import FrameScene
 
@@ -87,13 +96,36 @@ def shape_ids(scene: FrameScene) -> tuple[str, ...]:
     return keys + (("floor",) if scene.floor is not None else ())
 
 
+def _checked_eye(scene: FrameScene) -> np.ndarray:
+    """``scene.camera.eye`` (the origin of :func:`scene_dict_from`'s dict), once every position of ``scene``
+    (ellipsoid centres, eye, target, light, floor centre) is finite and within ``MAX_COORDINATE_M`` of the
+    {W} origin; else ValueError naming the frame (beyond it float64 planning is unreliable; Mitsuba would
+    render a wrong or black image without an error)."""
+    positions = {"centers": scene.centers, "camera eye": scene.camera.eye, "camera target": scene.camera.target,
+                 "light_position": scene.light_position}
+    if scene.floor is not None:
+        positions["floor center"] = scene.floor.center
+    for name, p in positions.items():
+        p = np.asarray(p, dtype=np.float64)
+        if not np.all(np.isfinite(p)) or np.abs(p).max() > MAX_COORDINATE_M:
+            worst = p.ravel()[np.argmax(np.where(np.isfinite(p), np.abs(p), np.inf).ravel())]
+            raise ValueError(f"frame {scene.frame}: {name} must be finite with |x|, |y|, |z| <= "
+                             f"{MAX_COORDINATE_M:g} m (walker.path.MAX_COORDINATE_M), got {float(worst)!r} m")
+    return np.array(scene.camera.eye, dtype=np.float64)
+
+
 @variant_scope()
-def figure_dict(scene: FrameScene) -> dict:
+def figure_dict(scene: FrameScene, *, origin=None) -> dict:
     """The figure as a dict fragment: per segment a ``shapegroup`` ``grp..`` (unit sphere + diffuse) and an
-    ``instance`` ``seg..`` with to_world = [R diag(a) | c] (metres, {W}); built like :func:`scene_dict_from`."""
+    ``instance`` ``seg..`` with to_world = [R diag(a) | c - origin] (metres, {W} axes; ``origin`` (3,)
+    defaults to the {W} origin); built like :func:`scene_dict_from`. ValueError naming the frame for a
+    position of ``scene`` that is not finite or beyond ``walker.path.MAX_COORDINATE_M``."""
     import mitsuba as mi
+    _checked_eye(scene)
     out = {}
     T = scene.to_world()
+    if origin is not None:
+        T[:, :3, 3] -= check_vector3(origin, "origin")
     for k, key in enumerate(shape_ids(scene)[:scene.n_shapes]):
         group = "grp" + key[3:]
         out[group] = {"type": "shapegroup",
@@ -114,6 +146,11 @@ def scene_dict_from(scene: FrameScene, *, integrator: dict | None = None, alpha:
     ``scalar_spectral`` upsamples the RGB albedos and light to spectra (every lit pixel changes, by about
     40 %), ``llvm_ad_rgb`` intersects in float32 (3-7 % of the lit pixels off by more than 1e-3).
 
+    The dict's origin is the camera eye: every position in it (sensor, light, instances, floor) is its {W}
+    position minus ``scene.camera.eye`` (axes as in {W}), so Mitsuba's float32 holds only the scene around the
+    eye and the image does not depend on where in {W} the walk is. Subtract the eye from {W} positions you add
+    (e.g. ``figure_dict(other, origin=scene.camera.eye)``).
+
     Parameters
     ----------
     scene : FrameScene.
@@ -121,27 +158,34 @@ def scene_dict_from(scene: FrameScene, *, integrator: dict | None = None, alpha:
         ``{"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}`` (e.g. an ``aov`` wrapper).
     alpha : film ``pixel_format`` "rgba" instead of "rgb": a 4th channel, 1 where the pixel's ray hits a
         surface (figure or floor) and 0 where it does not; R, G, B are bit-identical either way.
+
+    Raises
+    ------
+    ValueError
+        naming the frame, if a position of ``scene`` is not finite or beyond ``walker.path.MAX_COORDINATE_M``.
     """
     import mitsuba as mi
     cam = scene.camera
+    origin = _checked_eye(scene)  # the dict's origin: float32 in Mitsuba holds only the scene around the eye
     d = {"type": "scene",
          "integrator": dict(DIRECT) if integrator is None else integrator,
          "sensor": {"type": "perspective", "fov": float(cam.fov_deg), "fov_axis": "x",
                     "near_clip": float(cam.near_clip), "far_clip": 1e5,
-                    "to_world": mi.ScalarTransform4f().look_at(origin=cam.eye.tolist(), target=cam.target.tolist(),
+                    "to_world": mi.ScalarTransform4f().look_at(origin=(cam.eye - origin).tolist(),
+                                                               target=(cam.target - origin).tolist(),
                                                                up=cam.up.tolist()),
                     "sampler": {"type": "stratified", "sample_count": 1, "jitter": False},
                     "film": {"type": "hdrfilm", "width": int(cam.width), "height": int(cam.height),
                              "pixel_format": "rgba" if alpha else "rgb", "component_format": "float32",
                              "rfilter": {"type": "box"}}},
-         "light": {"type": "point", "position": scene.light_position.tolist(),
+         "light": {"type": "point", "position": (scene.light_position - origin).tolist(),
                    "intensity": _rgb(scene.light_intensity)}}
-    d.update(figure_dict(scene))
+    d.update(figure_dict(scene, origin=origin))
     if scene.floor is not None:
         fl = scene.floor
         L = float(fl.half_size_m)
         M = np.diag([L, L, 1.0, 1.0])
-        M[:3, 3] = fl.center
+        M[:3, 3] = fl.center - origin
         d["floor"] = {"type": "rectangle", "to_world": _transform(mi, M),
                       "bsdf": {"type": "diffuse", "reflectance": _rgb(fl.color)}}
     return d

@@ -31,8 +31,10 @@ __all__ = ["ReferenceImage", "render", "hits", "BACKGROUND_ID"]
 #: Segment id of pixels whose ray hits nothing.
 BACKGROUND_ID = -1
 
-# Shadow rays start this far (metres, times 1 + |p|) off the surface along the normal, and stop this
-# relative fraction short of the light, so a surface does not shadow itself through rounding.
+# Shadow rays start this far (metres, times 1 + the distance to the light) off the surface along the normal,
+# and stop this relative fraction short of the light, so a surface does not shadow itself through rounding. The
+# scale is the ray's own length, not |p|: far from the origin (|p| = 1e6 m) a |p|-sized offset would be 0.1 m,
+# inside a nearby foot, while float64 still resolves 1e-10 m there (and 1.9e-9 m at walker.path.MAX_COORDINATE_M).
 _SHADOW_OFFSET = 1e-7
 _SHADOW_END = 1e-7
 
@@ -136,7 +138,7 @@ def _occluded(shapes: _Shapes, p: np.ndarray, n: np.ndarray, light: np.ndarray,
     ``candidates[k]`` is a bool (P,) mask of the rows ellipsoid k can block, or None for all rows. The floor
     can only block rows whose (offset) start and the light lie on opposite sides of z = 0.
     """
-    o = p + n * (_SHADOW_OFFSET * (1.0 + np.abs(p).max(axis=1, keepdims=True)))
+    o = p + n * (_SHADOW_OFFSET * (1.0 + np.linalg.norm(light - p, axis=1, keepdims=True)))
     may_floor = (np.sign(o[:, 2]) != np.sign(light[2])) if shapes.floor is not None else np.zeros(len(p), bool)
     if any(c is None for c in candidates):
         active = np.ones(len(p), dtype=bool)

@@ -11,7 +11,8 @@ src/integrators/aov.cpp; numbers in ``bench/render.py``).
 
 Outputs in ``out_dir``: ``frame_0000.exr`` ... (named by the motion frame index), ``preview.png`` (the middle
 frame, sRGB), ``sequence.gif`` (the frames, animated in real time) and ``strobe.png`` (several poses of the walk in one
-image, seen by one fixed camera, as in the paper's Figures 11-12).
+image, seen by one fixed camera, as in the paper's Figures 11-12), and ``walker_job.json``: the folder holds one
+job (``mitsuba_scenes.job``), which the same call resumes after an interruption.
 """
 
 from __future__ import annotations
@@ -25,17 +26,20 @@ from pathlib import Path
 
 import numpy as np
 
-from walker.validation import check_int, check_range
+from walker.validation import check_int
 
 from . import _spawn
 from ._spawn import MainGuardError
-from .exr import (camera_attributes, check_compression, check_far_depth, check_layout, expected_frame_bytes,
-                  frames_per_second, write_exr)
-from .outputs import PREVIEW_NAMES, check_out_dir, frame_filename, plan_outputs
+from .exr import camera_attributes, check_far_depth, expected_frame_bytes, frames_per_second, write_exr
+from .job import Job, identity
+from .outputs import (PREVIEW_NAMES, check_arguments, check_out_dir, frame_digits, frame_filename, plan_outputs,
+                      stored_rgb)
+from .outputs import check_numbers as _check_numbers
+from .outputs import resolve_frames as _resolve_frames
 from .preview import gif_timing, to_srgb8, write_gif, write_png
 from .scene import FrameScene, describe
 from .strobe import held_frames, strobe_frames, strobe_scene, strobe_view
-from .sweeps import Sweep, load_sweep
+from .sweeps import load_sweep
 
 __all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES", "GIF_MAX_WIDTH", "GIF_MAX_FRAMES",
            "default_workers", "aux_channels", "MainGuardError"]
@@ -56,11 +60,12 @@ _POOL_MIN_WORK = 30 * 640 * 480
 
 def default_workers(n_frames: int, width: int, height: int) -> int:
     """Worker processes that render ``n_frames`` fastest here: 1 (in-process, drjit's threads) for little
-    work, else one single-threaded worker per core (2 x 1 beats 1 x 2 on two cores, ``bench/render.py``)."""
+    work, else one single-threaded worker per core (2 x 1 beats 1 x 2 on two cores, ``bench/render.py``), as
+    many as fit into the available memory (``_spawn.fitting_workers``)."""
     cores = os.cpu_count() or 1
     if cores < 2 or n_frames * width * height < _POOL_MIN_WORK:
         return 1
-    return min(cores, n_frames)
+    return _spawn.fitting_workers(min(cores, n_frames), width, height, extra_channels=True)[0]  # and the memory
 
 
 def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
@@ -131,9 +136,11 @@ class _Result:
         return [Path(p) for p in (self.path, self.png_path) if p is not None]
 
 
-def _init_worker() -> None:
-    """Pool initializer: the scalar_rgb variant and one drjit thread per worker process, so the workers do
-    not oversubscribe the cores (drjit sizes its thread pool from the core count, not OMP_NUM_THREADS)."""
+def _init_worker(parent: int | None = None) -> None:
+    """Pool initializer: die with the process ``parent`` (pid) and leave the terminal's SIGINT and SIGHUP to it
+    (``_spawn.init_worker``); then the scalar_rgb variant and one drjit thread per worker process, so the workers
+    do not oversubscribe the cores (drjit sizes its thread pool from the core count, not OMP_NUM_THREADS)."""
+    _spawn.init_worker(parent)
     import drjit as dr
 
     from .mitsuba import ensure_variant
@@ -189,60 +196,47 @@ def _render_job(job: _Job) -> _Result:
 def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, bar) -> np.ndarray | None:
     """Render ``jobs`` in a spawn pool, filling ``results`` in place; return the strobe image (or None).
 
-    On the first failure the queued jobs are cancelled; jobs that still finished are recorded in
+    At most one worker per core and as many as fit into the available memory (``_spawn.capped_workers``
+    warns when that is fewer than ``workers``). The workers die with this process, even on SIGKILL, and leave
+    SIGINT and SIGHUP to it; meanwhile SIGTERM and SIGHUP raise ``_spawn.Terminated`` (a KeyboardInterrupt)
+    here, unless the program handles or ignores them (``_spawn.terminating_signals``).
+    On the first failure or interruption the queued jobs are cancelled; jobs that still finished are recorded in
     ``results`` (so the caller can remove their files) before the error propagates. Workers that could not
     start because they re-ran the caller's unguarded script turn the BrokenProcessPool into a MainGuardError.
     """
+    first = jobs[0]
+    workers = _spawn.capped_workers(workers, first.scene.camera.width, first.scene.camera.height,
+                                    first.depth or first.segment_ids or first.cryptomatte)
     ctx = _spawn.RecordingSpawnContext()
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx, initializer=_init_worker)
-    futures = {}
-    try:
-        futures = {pool.submit(_render_job, job): k for k, job in enumerate(jobs)}
-        strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
-        for fut in as_completed(futures):
-            results[futures[fut]] = fut.result()  # re-raises a worker's exception
-            if bar is not None:
-                bar.update(1)
-        return None if strobe_future is None else strobe_future.result()
-    except BaseException as exc:
-        pool.shutdown(wait=True, cancel_futures=True)
-        for fut, k in futures.items():
-            if fut.done() and not fut.cancelled() and fut.exception() is None:
-                results[k] = fut.result()
-        if isinstance(exc, BrokenProcessPool) and (error := _spawn.unguarded_main_error(ctx, workers)):
-            raise error from exc
-        raise
-    finally:
-        pool.shutdown(wait=True)
+    with _spawn.terminating_signals():
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx,
+                                   initializer=_init_worker, initargs=(os.getpid(),))
+        futures = {}
+        try:
+            with _spawn.deferred_signals():  # a signal here waits until every job is submitted and recorded
+                futures = {pool.submit(_render_job, job): k for k, job in enumerate(jobs)}
+                strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()  # re-raises a worker's exception
+                if bar is not None:
+                    bar.update(1)
+            return None if strobe_future is None else strobe_future.result()
+        except BaseException as exc:
+            pool.shutdown(wait=True, cancel_futures=True)
+            for fut, k in futures.items():
+                if fut.done() and not fut.cancelled() and fut.exception() is None:
+                    results[k] = fut.result()
+            if isinstance(exc, BrokenProcessPool) and (error := _spawn.unguarded_main_error(ctx, workers)):
+                raise error from exc
+            raise
+        finally:
+            pool.shutdown(wait=True)
 
 
 def _render_strobe(scene: FrameScene) -> np.ndarray:
     from .mitsuba import render_frame
 
     return render_frame(scene)
-
-
-def _resolve_frames(motion, view, frames) -> tuple[list[int], list]:
-    """Motion frame indices and the per-frame (view, options, label) of the sequence."""
-    n_motion = motion.n_frames
-    if frames is None:
-        count = view.n_frames(n_motion) if isinstance(view, Sweep) else n_motion
-        idx = list(range(count))
-    else:
-        if isinstance(frames, (str, bytes)) or not hasattr(frames, "__iter__"):
-            raise ValueError(f"frames must be None or a sequence of frame indices, got {frames!r}")
-        idx = [check_int(f, 0, "frames", n_motion - 1) for f in frames]
-        if not idx:
-            raise ValueError("frames must hold at least one frame index, got none")
-        if len(set(idx)) != len(idx):
-            raise ValueError("frames must not repeat a frame index (each frame is one file)")
-    if isinstance(view, Sweep):
-        views = view.frame_views(len(idx))
-        if len(views) != len(idx):
-            raise ValueError(f"frames has {len(idx)} entries but sweep {view.name!r} covers {len(views)} "
-                             "frames; pass frames=None or as many frames as the sweep")
-        return idx, [(v.view, dict(v.options), v.label) for v in views]
-    return idx, [(view, {}, None)] * len(idx)
 
 
 def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 480, frames=None, *,
@@ -252,7 +246,8 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
                     far_depth: float | None = None, cryptomatte: bool = False, layout: str = "standard",
                     owner: str | None = None, exr: bool = True, png: bool = False, timings: dict | None = None,
                     **options) -> list[Path]:
-    """Render frames of ``motion`` to RGBA EXR files in ``out_dir`` (created if missing), plus previews.
+    """Render frames of ``motion`` to RGBA EXR files in ``out_dir`` (created if missing), plus previews, as a
+    job that resumes (``mitsuba_scenes.job``: the manifest ``walker_job.json`` and the lock ``walker_job.lock``).
 
     Parameters
     ----------
@@ -264,7 +259,9 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     workers : processes: None picks the fastest here (``default_workers``), 1 renders in this process, N a spawn pool.
     depth, segment_ids : add the 'depth.Z' (float32 metres along the optical axis, inf = no hit) and
         'IndexOB.X' (uint32: 0 background, k + 1 segment k, N + 1 floor) channels, from the analytic tracer.
-    overwrite : replace existing files; otherwise an existing output raises FileExistsError before rendering.
+    overwrite : replace another job's files and existing files at this job's names; otherwise they raise
+        FileExistsError before rendering. The same job again (same walk, view, size, frames and options)
+        resumes either way: its complete frames are kept, the rest rendered.
     preview : also write ``preview.png``, ``sequence.gif`` and ``strobe.png`` (``PREVIEW_NAMES``).
     progress, floor : show a tqdm progress bar (on stderr); include the floor plane (else alpha is the figure's).
     strobe_poses : poses in the stroboscopic still, >= 1.
@@ -274,35 +271,32 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     half, far_depth, cryptomatte, layout, owner : as ``exr.write_exr``: half-float colour; the depth where nothing
         is hit (None: inf); a Cryptomatte of segments and floor; ``exr.LAYOUTS`` names; the ``owner`` (None: none).
     exr, png : write the EXR frames; also (or instead) an 8-bit sRGB RGBA PNG per frame (``frame_0000.png``).
-    timings : if a dict is given, it is filled with seconds spent per stage (for ``bench/render.py``).
+    timings : None, or a dict to fill with seconds spent per stage and the frames kept / rendered (``bench/render.py``).
     **options : ``scene.describe`` options (colors, light_intensity, track, distance_m, fov_deg, ...).
 
     Returns
     -------
-    The files written: per frame its EXR and/or PNG, in order, then the previews (if any).
+    The job's files (a ``job.JobFiles`` list): per frame its EXR and/or PNG, in order, then the previews (if
+    any); its ``kept`` lists those an earlier run of the job wrote and this call kept.
 
     Raises
     ------
-    ValueError for bad parameters (naming them); FileExistsError for an existing output without
-    ``overwrite``; PermissionError / NotADirectoryError for an unusable ``out_dir``. All are raised before
-    any rendering; if rendering fails midway, the files this call created are removed again.
+    ValueError for bad parameters (naming them); FileExistsError for another job's files or an existing output
+    without ``overwrite``, or another render's lock (``job.FolderLockedError``); PermissionError /
+    NotADirectoryError for an unusable ``out_dir``: all before any rendering. After a failure or Ctrl-C the
+    finished frames stay (each written atomically) for the same call to resume.
     """
     t_start = time.perf_counter()
     _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports it
-    if isinstance(view, Path):
-        view = load_sweep(view)
-    _check_flags(depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview, progress=progress,
-                 floor=floor, exr=exr, png=png)
-    if not (exr or png):
-        raise ValueError("exr and png must not both be False (nothing would be written)")
-    if not exr and (half or cryptomatte or depth or segment_ids):
-        raise ValueError("half, cryptomatte, depth and segment_ids apply to EXR frames: leave them False with exr=False")
+    check_arguments(motion, timings, depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview,
+                    progress=progress, floor=floor, exr=exr, png=png, half=half, cryptomatte=cryptomatte)
+    view = load_sweep(view) if isinstance(view, Path) else view
     exr_opts = dict(half=half, far_depth=far_depth, cryptomatte=cryptomatte, layout=layout, owner=owner)
     width, height, strobe_poses, gif_fps = _check_numbers(width, height, strobe_poses, gif_fps, compression,
                                                           **exr_opts)
     out = check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
-    workers = check_int(default_workers(len(idx), width, height) if workers is None else workers, 1, "workers", 64)
+    workers = None if workers is None else check_int(workers, 1, "workers", 64)
     scenes = _describe_frames(motion, idx, per_frame, width, height, floor, options)
     width, height = scenes[0].camera.width, scenes[0].camera.height  # an explicit Camera's own size wins
     strobe = None
@@ -311,17 +305,19 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
                               width, height, floor, **options)
     t_describe = time.perf_counter()
 
-    paths, previews, existing = plan_outputs(out, motion, idx, preview, overwrite, exr, png)
+    paths, previews = plan_outputs(out, motion, idx, preview, exr, png)
     gif_step, gif_durations = _gif_timing(motion, idx, gif_fps)
     jobs = _make_jobs(motion, scenes, paths, gif_step, depth=depth, segment_ids=segment_ids, overwrite=overwrite,
                       compression=compression, preview=preview, **exr_opts)
-    label = f"render {out}" + (_size_note(len(jobs), width, height, depth, segment_ids, compression, exr_opts)
-                               if exr else "")
-    results, written, t_render = _execute(jobs, strobe, workers, progress, label, previews,
-                                          (gif_step, gif_durations), overwrite, existing)
+    settings = {"strobe_poses": strobe_poses, "gif_fps": gif_fps, "gif_max_frames": GIF_MAX_FRAMES} if preview else None
+    with _open_job(out, motion, view, idx, jobs, previews, overwrite, settings, floor=floor, exr=exr, png=png,
+                   options=options, exr_options=dict(depth=depth, segment_ids=segment_ids, compression=compression,
+                                                     **exr_opts)) as job:
+        results, written, t_render, workers = _execute(jobs, job, strobe, workers, progress, f"render {out}", previews,
+                                                       (gif_step, gif_durations))
     if timings is not None:
-        _fill_timings(timings, results, workers, t_start, t_describe, t_render)
-    return [p for r in results for p in r.files] + written
+        _fill_timings(timings, results, workers, t_start, t_describe, t_render, len(job.kept))
+    return job.files(written)
 
 
 def _size_note(n_frames: int, width: int, height: int, depth: bool, segment_ids: bool, compression: str,
@@ -333,45 +329,52 @@ def _size_note(n_frames: int, width: int, height: int, depth: bool, segment_ids:
     return f" (EXR up to ~{size / 1e6:,.0f} MB)" if size >= 10e6 else f" (EXR up to ~{size / 1e6:.1f} MB)"
 
 
-def _execute(jobs, strobe, workers, progress, label, previews, gif, overwrite, existing):
-    """Render the jobs and write the previews: (results, preview files written, time the frames were done). On
-    any failure or interruption the files this call created are removed; a file it replaced (overwrite=True)
-    is complete and stays."""
+def _open_job(out, motion, view, idx, jobs, previews, overwrite, settings, **identity_args) -> Job:
+    """The ``job.Job`` of the frame jobs ``jobs`` (to enter), identified by ``job.identity``."""
+    cam = jobs[0].scene.camera
+    files = [_Result(j.path if j.exr else None, None, None, {}, j.png_path).files for j in jobs]
+    return Job(out, identity(motion, view, cam.width, cam.height, idx, **identity_args), idx,
+               frame_digits(motion.n_frames), files, previews, overwrite=overwrite, preview_settings=settings)
+
+
+def _execute(jobs, job, strobe, workers, progress, label, previews, gif):
+    """Render the job's pending frames (``workers``: None picks) and, if the job needs them, the previews:
+    (every frame's result, preview files written, time the frames were done, workers used). Kept frames feed
+    the previews from their files. On any failure or interruption the finished frames stay; ``job.Job``
+    removes temporaries and records them."""
+    n, first, cam = len(job.pending), jobs[0], jobs[0].scene.camera
+    workers = (default_workers(n, cam.width, cam.height) if workers is None else workers) if n else 1
+    label += (f" ({len(job.kept)} kept)" if job.kept else "") + (_size_note(
+        n, cam.width, cam.height, first.depth, first.segment_ids, first.compression,
+        {"half": first.half, "cryptomatte": first.cryptomatte}) if first.exr else "")
+    previews, strobe = (previews, strobe) if job.previews_needed else ({}, None)
     results: list[_Result | None] = [None] * len(jobs)
-    written: list[Path] = []
+    for k in job.kept:
+        results[k] = _kept_result(jobs[k], bool(previews))
+    todo: list[_Result | None] = [None] * n
+    strobe_rgb = None
     try:
-        strobe_rgb = _run(jobs, strobe, workers, results, progress, label)
-        t_render = time.perf_counter()
-        if previews:
-            _write_previews(previews, results, strobe_rgb, *gif, overwrite, written)
-    except BaseException:
-        before = set(existing)
-        for p in [p for r in results if r is not None for p in r.files] + written:
-            if p not in before:
-                p.unlink(missing_ok=True)
-        raise
-    return results, written, t_render
+        if todo or strobe is not None:
+            strobe_rgb = _run([jobs[k] for k in job.pending], strobe, workers, todo, progress and n > 0, label)
+    finally:
+        for k, r in zip(job.pending, todo):
+            results[k] = r
+    t_render = time.perf_counter()
+    written: list[Path] = []
+    if previews:  # the job's own (or none): replaced
+        _write_previews(previews, results, strobe_rgb, *gif, True, written)
+    return results, written, t_render, workers
 
 
-def _check_numbers(width, height, strobe_poses, gif_fps, compression, *, half=False, far_depth=None,
-                   layout="standard", cryptomatte=False, owner=None):
-    """(width, height, strobe poses, GIF fps or None) of :func:`render_sequence`, checked with its EXR
-    options."""
-    check_compression(compression)
-    check_layout(layout)
-    check_far_depth(far_depth)
-    _check_flags(half=half, cryptomatte=cryptomatte)
-    if owner is not None and not isinstance(owner, str):
-        raise ValueError(f"owner must be a string or None, got {owner!r}")
-    return (check_int(width, 1, "width", 16384), check_int(height, 1, "height", 16384),
-            check_int(strobe_poses, 1, "strobe_poses"),
-            None if gif_fps is None else check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True))
-
-
-def _check_flags(**flags) -> None:
-    for name, flag in flags.items():
-        if not isinstance(flag, (bool, np.bool_)):
-            raise ValueError(f"{name} must be True or False, got {flag!r}")
+def _kept_result(job: _Job, previews: bool) -> _Result:
+    """The result of a frame kept from an earlier run; with ``previews`` (if it feeds one) its thumbnail and
+    full image, from its file."""
+    thumb = full = None
+    if previews and (job.thumb_factor is not None or job.keep_full):
+        rgb = stored_rgb(job.path if job.exr else None, job.png_path)
+        full = to_srgb8(rgb) if job.keep_full else None
+        thumb = None if job.thumb_factor is None else to_srgb8(_box_downscale(rgb, job.thumb_factor))
+    return _Result(job.path if job.exr else None, thumb, full, {}, job.png_path)
 
 
 def _gif_timing(motion, idx: list[int], gif_fps: float | None) -> tuple[int, list[float]]:
@@ -464,14 +467,17 @@ def _write_previews(previews, results, strobe_rgb, gif_step, gif_durations, over
     written.append(write_png(previews["strobe"], strobe_rgb, overwrite=overwrite))
 
 
-def _fill_timings(timings: dict, results, workers: int, t_start: float, t_describe: float, t_render: float):
+def _fill_timings(timings: dict, results, workers: int, t_start: float, t_describe: float, t_render: float,
+                  kept: int = 0):
     t_end = time.perf_counter()
-    per = [r.seconds for r in results]
+    per = [r.seconds for r in results if r.seconds]
     timings.update({
         "describe": t_describe - t_start,
         "frames_wall": t_render - t_describe,
         "previews": t_end - t_render,
         "total": t_end - t_start,
         "workers": workers,
-        **{f"sum_{k}": float(sum(s[k] for s in per)) for k in per[0]},
+        "frames_kept": kept,
+        "frames_rendered": len(per),
+        **{f"sum_{k}": float(sum(s[k] for s in per)) for k in (per[0] if per else ("render", "aux", "exr", "preview"))},
     })

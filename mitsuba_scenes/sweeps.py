@@ -312,6 +312,10 @@ def load_sweep(source) -> Sweep:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{str(path)!r} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{str(path)!r} is not UTF-8 text, as TOML must be ({exc.reason} at byte {exc.start})") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise ValueError(f"{str(path)!r} nests arrays or tables too deeply to be a sweep (a sweep needs 3 levels)") from None
     try:
         return sweep_from_dict(data, name=path.stem)
     except ValueError as exc:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from walker import PARENTS, SEGMENTS
-from walker.body import PROPORTIONS, HumanModel
+from walker.body import PROPORTION_BOUNDS, PROPORTIONS, HumanModel
 
 DEG = np.pi / 180
 
@@ -63,6 +63,65 @@ def test_overrides_replace_one_length():
 def test_bad_model_parameters_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
         HumanModel(**kwargs)
+
+
+@pytest.mark.parametrize("name, value", [("upper_arm", 1.5), ("forearm", 1.2), ("hand", 1.0),
+                                         ("ankle_height", 1e-6), ("hip_width", 2.4), ("thigh", 0.1),
+                                         ("shoulder_height", 1.7), ("neck_height", 1.2)])
+def test_impossible_segments_are_refused_by_name_with_their_bounds(name, value):
+    """Overrides outside the ANSUR II (2012) population range, widened, are refused (they walked before, the
+    hands 0.54 m below the floor with upper_arm=1.5)."""
+    lo, hi = PROPORTION_BOUNDS[name]
+    with pytest.raises(ValueError, match=(rf"^{name} must be in \[{lo * 1.75:g}, {hi * 1.75:g}\] m "
+                                          rf"\({lo:g}-{hi:g} of stature, after ANSUR II 2012: "
+                                          rf"walker.body.PROPORTION_BOUNDS\) for height 1.75 m, got {value!r}$")):
+        HumanModel(1.75, **{name: value})
+
+
+def test_bounds_hold_the_drillis_contini_proportions_and_their_ends_are_accepted():
+    assert set(PROPORTION_BOUNDS) == set(PROPORTIONS)
+    for name, fraction in PROPORTIONS.items():
+        lo, hi = PROPORTION_BOUNDS[name]
+        assert 0 < lo < fraction < hi < 1, name
+    for name in ("upper_arm", "forearm", "hand", "ankle_height", "foot_length", "hip_width", "shoulder_width"):
+        for f in PROPORTION_BOUNDS[name]:
+            assert getattr(HumanModel(1.75, **{name: f * 1.75}), name) == f * 1.75
+
+
+def test_plausible_segments_that_make_an_impossible_body_are_refused():
+    H = 1.75
+    long_arms = {k: PROPORTION_BOUNDS[k][1] * H for k in ("upper_arm", "forearm", "hand")}
+    with pytest.raises(ValueError, match=r"^upper_arm \+ forearm \+ hand must be at most shoulder_height - 0.269 H "
+                                         r"= 0.\d+ m for height 1.75 m \(arms hanging straight .*fingertips at"):
+        HumanModel(H, shoulder_height=0.76 * H, **long_arms)
+    with pytest.raises(ValueError, match=r"^ankle_height \+ shank \+ thigh \(the hip height\) must be within "
+                                         r"\[0.717, 1.095\] m"):
+        HumanModel(H, thigh=0.31 * H, shank=0.31 * H)
+
+
+@pytest.mark.parametrize("H", [1.2, 1.75, 2.2])
+def test_bodies_at_the_bounds_walk_above_the_floor(H):
+    """Every length at either end of its bounds (the others at their defaults): the model is built, or refused
+    because the heights would not increase; a walk stays above the floor, or is refused as infeasible."""
+    import walker
+
+    walked = 0
+    for name, ends in PROPORTION_BOUNDS.items():
+        for f in ends:
+            try:
+                m = HumanModel(H, **{name: f * H})
+            except ValueError as exc:
+                assert "heights must increase" in str(exc)
+                continue
+            try:
+                motion = walker.walk(m, 1.45 * m.hip_height, 2, samples_per_step=20)
+            except ValueError as exc:
+                assert "not feasible for this model" in str(exc)
+                continue
+            walked += 1
+            low = lowest_z(motion.centers, motion.rotations, motion.semi_axes).min()
+            assert low > -2e-3, (name, f, low)
+    assert walked >= 20
 
 
 def test_paper_joint_limits(model):
@@ -197,6 +256,14 @@ def test_segment_poses_validates_input(model):
         model.segment_poses(bad, np.eye(4))
     with pytest.raises(ValueError, match="missing"):
         model.segment_poses({"body": np.zeros(3)}, np.eye(4))
+    with pytest.raises(ValueError, match="joints must be a mapping of joint group -> joint values, got NoneType"):
+        model.segment_poses(None, np.eye(4))
+    with pytest.raises(ValueError, match="body must be a numeric array, got None"):
+        model.segment_poses(joints, None)
+    with pytest.raises(ValueError, match=r"joints\['head'\] must be real \(not complex\)"):
+        model.segment_poses(dict(joints, head=np.zeros(3) + 1j), np.eye(4))
+    with pytest.raises(ValueError, match="height must be a real number"):
+        HumanModel(np.complex128(1.75))
     with pytest.raises(ValueError, match="side"):
         model.leg_base("middle", np.zeros(3))
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mitsuba_scenes.cameras import VIEWS, figure_bounds, figure_height, view_camera, walk_direction
+from mitsuba_scenes.cameras import VIEWS, figure_bounds, figure_height, floor_extent, view_camera, walk_direction
 from mitsuba_scenes.cameras import Camera
 from mitsuba_scenes.scene import describe
 
@@ -158,3 +158,18 @@ def test_camera_validation(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         Camera(**args)
+
+
+@pytest.mark.parametrize("call", [
+    lambda m: view_camera(m, 0, "45", 64, 48), lambda m: floor_extent(m, 3.0), lambda m: walk_direction(m),
+    lambda m: figure_bounds(m), lambda m: figure_height(m), lambda m: describe(m, 0),
+])
+@pytest.mark.parametrize("motion", [None, "walk.npz", {"body": np.eye(4)[None]}])
+def test_what_is_not_a_motion_is_refused_by_name(call, motion):
+    with pytest.raises(ValueError, match="motion must be a walker.Motion, got"):
+        call(motion)
+
+
+def test_view_camera_checks_the_frame(walk):
+    with pytest.raises(ValueError, match=r"frame must be an integer in \[0, 100\], got 101"):
+        view_camera(walk, walk.n_frames, "45", 64, 48)

@@ -67,14 +67,22 @@ def test_render_writes_frames_previews_and_a_summary(tmp_path, capsys):
 
 @pytest.mark.render
 def test_existing_output_without_overwrite_is_refused(tmp_path, capsys):
+    """The same command again resumes (here nothing is left to do: no file is touched); another job into the
+    folder is refused with one line naming the difference, and replaces the old job with --overwrite."""
     out = tmp_path / "frames"
     assert main(["render", *TINY, "--no-preview", "--out", str(out)]) == 0
     capsys.readouterr()
     before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
-    assert main(["render", *TINY, "--no-preview", "--out", str(out)]) == 2
-    _one_error_line(capsys, "already exist", "--overwrite")
+    assert main(["render", *TINY, "--no-preview", "--out", str(out)]) == 0
+    n = len(before) - 1  # the frames, without the manifest
+    stdout = capsys.readouterr().out
+    assert f"wrote {n} EXR frame(s)" in stdout and f"({n} kept from an earlier run)" in stdout
     assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
-    assert main(["render", *TINY, "--no-preview", "--out", str(out), "--overwrite"]) == 0
+    assert main(["render", *TINY, "--no-preview", "--view", "side", "--out", str(out)]) == 2
+    _one_error_line(capsys, "another job", "view 45 there, side here", "--overwrite")
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+    assert main(["render", *TINY, "--no-preview", "--view", "side", "--out", str(out), "--overwrite"]) == 0
+    assert read_exr(out / "frame_0000.exr").attributes["view"] == "side"
 
 
 @pytest.mark.render
@@ -324,8 +332,9 @@ def test_render_along_waypoints_a_frame_range_quietly(tmp_path, capsys):
     assert main(argv) == 0
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
-    names = sorted(p.name for p in out.iterdir())
+    names = sorted(p.name for p in out.glob("frame_*"))
     assert names == ["frame_0000.exr", "frame_0005.exr", "frame_0010.exr", "frame_0015.exr"]
+    assert sorted(p.name for p in out.iterdir()) == [*names, "walker_job.json"]
     assert [read_exr(out / n).attributes["frame"] for n in names] == [0, 5, 10, 15]
 
 
@@ -406,7 +415,7 @@ def test_render_compositor_frames_and_png(tmp_path, capsys):
     assert main(argv) == 0
     assert "wrote 2 EXR frame(s)" in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == ["frame_0000.exr", "frame_0000.png", "frame_0001.exr",
-                                                     "frame_0001.png"]
+                                                     "frame_0001.png", "walker_job.json"]
     with OpenEXR.File(str(out / "frame_0001.exr"), separate_channels=True) as f:
         chans = {name: c.pixels.dtype for name, c in f.channels().items()}
     assert chans["ViewLayer.Combined.R"] == np.float16 and chans["ViewLayer.Depth.Z"] == np.float32
@@ -419,7 +428,7 @@ def test_render_compositor_frames_and_png(tmp_path, capsys):
     assert main(["render", *TINY, "--no-preview", "--out", str(tmp_path / "p"), "--frames", "3", "--png",
                  "--no-exr"]) == 0
     assert "wrote 1 PNG frame(s)" in capsys.readouterr().out
-    assert [p.name for p in (tmp_path / "p").iterdir()] == ["frame_0003.png"]
+    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["frame_0003.png", "walker_job.json"]
 
 
 def test_parse_frames_reads_python_slices():
@@ -432,3 +441,107 @@ def test_parse_frames_reads_python_slices():
     for bad in ("10", "-11", "3:3", "1:2:0", "1:2:-1", "a", "1:2:3:4"):
         with pytest.raises(ValueError, match="--frames"):
             parse_frames(bad, 10)
+
+
+# ---- the system says no: one line naming the path, exit 2, nothing partial left ------------------------------
+
+def _walker(args, cwd, **kw):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "walker", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=120, **kw)
+
+
+def test_a_file_size_limit_during_an_exr_write_is_one_line(tmp_path):
+    """`ulimit -f 4` (4 KiB): OpenEXR's RuntimeError becomes the OSError it is: one line, exit 2, no file."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
+    run = _walker(["render", "--out", "e", "--size", "32x24", "--steps", "1", "--samples-per-step", "2",
+                   "--no-progress", "--workers", "1"], tmp_path, preexec_fn=limit)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.strip().splitlines() == ["walker: error: --out 'e': could not write the EXR file: File too large"]
+    assert list((tmp_path / "e").iterdir()) == []
+
+
+def test_names_the_system_refuses_are_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", *TINY, "--out", "x" * 300]) == 2
+    _one_error_line(capsys, "File name too long", "x" * 300)
+    assert main(["export", "--bvh", "y" * 300 + ".bvh", "--steps", "1"]) == 2
+    _one_error_line(capsys, "--bvh", "too long")
+    assert main(["render", *TINY, "--out", "bad\udcff"]) == 2  # an undecodable byte, as os.fsdecode passes it
+    _one_error_line(capsys, "--out must be a UTF-8 file name", "bad\\udcff")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sweep_nested_50000_deep_is_one_line(tmp_path, capsys):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 50_000 + "]" * 50_000 + "\n")
+    assert main(["sweep", str(deep), *TINY, "--out", str(tmp_path / "s")]) == 2
+    _one_error_line(capsys, "nests arrays or tables too deeply")
+    (tmp_path / "latin1.toml").write_bytes(b'[[shots]]\nkind = "view"\nview = "caf\xe9"\n')
+    assert main(["sweep", str(tmp_path / "latin1.toml"), *TINY, "--out", str(tmp_path / "s")]) == 2
+    _one_error_line(capsys, "is not UTF-8 text")
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="mknod of a device needs root")
+def test_overwrite_never_replaces_a_device_node(tmp_path, capsys):
+    """As root `walker export --bvh /dev/full --overwrite` once turned the device into a text file."""
+    import stat
+
+    node = tmp_path / "mynull"
+    os.mknod(node, stat.S_IFCHR | 0o644, os.makedev(1, 3))
+    assert main(["export", "--bvh", str(node), "--steps", "1", "--overwrite"]) == 2
+    _one_error_line(capsys, "is not a regular file", "only regular files are replaced")
+    assert stat.S_ISCHR(os.lstat(node).st_mode)
+
+
+# ---- a render is a job: Ctrl-C keeps the frames, the same command resumes, --overwrite replaces the old job ----
+
+@pytest.mark.render
+def test_ctrl_c_keeps_the_finished_frames_and_the_same_command_resumes(tmp_path, capsys, monkeypatch):
+    import mitsuba_scenes.render as render_mod
+
+    real, calls, stop_at = render_mod._render_job, [], [3]
+
+    def interrupted_at_the_third(job):
+        calls.append(job.path)
+        if len(calls) in stop_at:
+            raise KeyboardInterrupt
+        return real(job)
+
+    monkeypatch.setattr(render_mod, "_render_job", interrupted_at_the_third)
+    out = tmp_path / "frames"
+    argv = ["render", *TINY, "--out", str(out)]
+    assert main(argv) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    n = 26  # 1 step, 25 samples per step
+    assert err == [f"walker: interrupted: 2 of {n} frames kept in {out}/; run the same command again to resume"]
+    assert sorted(p.name for p in out.iterdir()) == ["frame_0000.exr", "frame_0001.exr", "walker_job.json"]
+    calls.clear()
+    stop_at.clear()
+    assert main(argv) == 0
+    stdout = capsys.readouterr().out
+    assert len(calls) == n - 2
+    assert f"wrote {n} EXR frame(s) to {out}/: frame_0000.exr .. frame_{n - 1:04d}.exr (2 kept from an earlier run)" \
+        in stdout
+    assert f"{n + 3} file(s)" in stdout
+
+
+@pytest.mark.render
+def test_four_steps_then_two_with_overwrite_leaves_only_the_new_walk(tmp_path, capsys):
+    out = tmp_path / "frames"
+    tiny = ["--size", "16x12", "--samples-per-step", "3", "--workers", "1", "--no-progress", "--out", str(out)]
+    assert main(["render", "--steps", "4", *tiny]) == 0
+    assert main(["render", "--steps", "2", *tiny]) == 2
+    assert "another job (walk 13 frames" in capsys.readouterr().err
+    assert main(["render", "--steps", "2", *tiny, "--overwrite"]) == 0
+    stdout = capsys.readouterr().out
+    names = sorted(p.name for p in out.iterdir() if p.name != "walker_job.json")
+    assert names == sorted([*(f"frame_{k:04d}.exr" for k in range(7)), "preview.png", "sequence.gif", "strobe.png"])
+    assert "wrote 7 EXR frame(s)" in stdout and f"{len(names)} file(s)" in stdout and "kept" not in stdout

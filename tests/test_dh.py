@@ -192,7 +192,7 @@ def test_bad_limits_raise(factory, limits, match):
 
 @pytest.mark.parametrize("factory", [walker.elbow, walker.dual_elbow])
 @pytest.mark.parametrize("which", [0, 1, 2])
-@pytest.mark.parametrize("bad", [0.0, -0.2, np.nan, np.inf, "x"])
+@pytest.mark.parametrize("bad", [0.0, -0.2, np.nan, np.inf, "x", np.complex128(0.3), True, None])
 def test_bad_lengths_raise(factory, which, bad):
     args = [0.3, 0.3, 0.1]
     args[which] = bad
@@ -203,10 +203,13 @@ def test_bad_lengths_raise(factory, which, bad):
 @pytest.mark.parametrize("name", sorted(CHAINS))
 @pytest.mark.parametrize("bad, match", [(np.zeros(5), "shape"), (np.zeros((2, 7)), "shape"),
                                         (np.array([0, 0, np.nan, 0, 0, 0.0]), "finite"),
-                                        (np.array([0, 0, np.inf, 0, 0, 0.0]), "finite")])
+                                        (np.array([0, 0, np.inf, 0, 0, 0.0]), "finite"),
+                                        (np.zeros(6) + 1e-3j, r"must be real \(not complex\)"),
+                                        (None, "must be a numeric array, got None")])
 def test_bad_joint_vectors_raise(name, bad, match):
     chain = CHAINS[name]
-    for f in (chain.fk, chain.fk_all, chain.jacobian, chain.singularity_measures):
+    nan_ok = () if match == "finite" else (chain.within_limits, chain.in_window, chain.mirror_joints)
+    for f in (chain.fk, chain.fk_all, chain.jacobian, chain.singularity_measures, *nan_ok):
         with pytest.raises(ValueError, match=f"q.*{match}"):
             f(bad)
 

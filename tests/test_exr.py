@@ -289,3 +289,59 @@ def test_size_estimates():
         expected_frame_bytes(64, 48, compression="jpeg")
     with pytest.raises(ValueError, match=r"coverage must be in \[0, 1\]"):
         expected_frame_bytes(64, 48, coverage=2)
+
+
+# --- hostile files: read_exr raises what it documents (fuzzed in test_hostile_files.py) --------------------------
+def test_read_refuses_what_is_not_an_exr_file(tmp_path):
+    (tmp_path / "empty.exr").write_bytes(b"")
+    with pytest.raises(ValueError, match=r"empty.exr' is not an EXR file \(it is empty\)"):
+        read_exr(tmp_path / "empty.exr")
+    (tmp_path / "text.exr").write_text("not an image")
+    with pytest.raises(ValueError, match="text.exr' is not an EXR file .*OpenEXR magic number"):
+        read_exr(tmp_path / "text.exr")
+    with pytest.raises(IsADirectoryError, match="is a folder"):
+        read_exr(tmp_path)
+    with pytest.raises(FileNotFoundError, match="no EXR file"):
+        read_exr(tmp_path / "text.exr" / "below.exr")
+
+
+@pytest.mark.parametrize("keep", [lambda n: 8, lambda n: 100, lambda n: n // 2, lambda n: n - 10],
+                         ids=["magic-and-version", "in-the-header", "half", "all-but-10-bytes"])
+def test_read_truncated_file_is_a_value_error_naming_it(tmp_path, keep):
+    data = write_exr(tmp_path / "f.exr", _rgb(), depth=np.ones((12, 17))).read_bytes()
+    (tmp_path / "cut.exr").write_bytes(data[:keep(len(data))])
+    with pytest.raises(ValueError, match="cut.exr' is not a readable EXR file"):  # OpenEXR: RuntimeError or
+        read_exr(tmp_path / "cut.exr")                                           # ValueError "0 parts"
+
+
+def test_read_refuses_a_huge_data_window_before_decoding(tmp_path):
+    import struct
+
+    data = bytearray(write_exr(tmp_path / "f.exr", _rgb()).read_bytes())
+    i = data.index(b"dataWindow\0box2i\0") + len(b"dataWindow\0box2i\0") + 4  # after the attribute's size
+    data[i:i + 16] = struct.pack("<4i", 0, 0, 32767, 32767)
+    (tmp_path / "big.exr").write_bytes(bytes(data))
+    with pytest.raises(ValueError, match=r"declares a data window of 32768 x 32768 pixels, 12884901888 bytes"):
+        read_exr(tmp_path / "big.exr")
+
+
+def test_read_refuses_a_corrupt_cryptomatte_manifest(tmp_path):
+    ids = np.arange(12 * 17).reshape(12, 17) % 3
+    p = write_exr(tmp_path / "f.exr", _rgb(), cryptomatte=(ids, ["a", "b"]))
+    with OpenEXR.File(str(p), separate_channels=True) as f:
+        header, channels = dict(f.header()), {k: c.pixels.copy() for k, c in f.channels().items()}
+    key = next(k for k in header if k.endswith("/manifest"))
+    for bad in ("{not json", '{"a": "xyz"}', '["a"]', '{"a": "1ffffffff"}'):
+        header[key] = bad
+        OpenEXR.File(header, channels).write(str(tmp_path / "bad.exr"))
+        with pytest.raises(ValueError, match="bad.exr' has a corrupt Cryptomatte layer"):
+            read_exr(tmp_path / "bad.exr")
+
+
+def test_read_refuses_channels_of_the_wrong_type(tmp_path):
+    rgb = _rgb()
+    for name, arr, want in (("depth.Z", np.ones((12, 17), np.uint32), "expected float"),
+                            ("IndexOB.X", np.ones((12, 17), np.float32), "expected uint32")):
+        OpenEXR.File({}, {"RGB": rgb, name: arr}).write(str(tmp_path / "t.exr"))
+        with pytest.raises(ValueError, match=f"has channel '{name}' of type .*{want}"):
+            read_exr(tmp_path / "t.exr")

@@ -131,10 +131,12 @@ def test_wrong_shapes_and_foreign_files_rejected(synthetic_motion, tmp_path):
     with pytest.raises(ValueError, match="format"):
         Motion.load(tmp_path / "fmt.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="not a readable"):
+    with pytest.raises(ValueError, match=r"is not a saved walker.Motion \(not a zip archive"):
         Motion.load(tmp_path / "junk.npz")
-    np.savez(tmp_path / "obj.npz", times=np.array([None, 1], dtype=object))
-    with pytest.raises(ValueError, match="unreadable"):
+    arrays["format"] = np.array("walker.Motion/1")
+    arrays["times"] = np.array([None, 1, 2, 3], dtype=object)
+    np.savez(tmp_path / "obj.npz", **arrays)
+    with pytest.raises(ValueError, match="'times.npy' holds dtype object"):
         Motion.load(tmp_path / "obj.npz")
     with zipfile.ZipFile(src) as z:
         assert "meta_json.npy" in z.namelist()
@@ -167,5 +169,28 @@ def test_motion_refuses_rotations_that_are_not_rotations(synthetic_motion):
     mirrored[..., :, 0] *= -1.0
     with pytest.raises(ValueError, match="rotations must be rotation matrices"):
         replace(m, rotations=mirrored)
-    with pytest.raises(ValueError, match="semi_axes positive"):
+    with pytest.raises(ValueError, match="semi_axes must be finite and positive"):
         replace(m, semi_axes=-m.semi_axes)
+
+
+def test_contract_constants_match_the_model(short_walk):
+    """walker._contract cannot import walker.gait (which imports Motion): its copies of the joint counts and
+    the number of leg phases must match the real ones."""
+    from walker import JOINT_GROUPS, PHASES
+    from walker._contract import JOINT_SIZES, N_PHASES, SIDES
+
+    assert list(JOINT_SIZES) == list(JOINT_GROUPS) and N_PHASES == len(PHASES)
+    assert {k: v.shape[1] for k, v in short_walk.joints.items()} == dict(JOINT_SIZES)
+    assert tuple(short_walk.phase) == tuple(short_walk.contact) == SIDES
+
+
+def test_compressed_archives_load_too(synthetic_motion, tmp_path):
+    """np.savez_compressed of the same arrays (deflated members, one in Fortran order) loads."""
+    m = synthetic_motion(n_frames=5)
+    with np.load(m.save(tmp_path / "m.npz"), allow_pickle=False) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["centers"] = np.asfortranarray(arrays["centers"])  # stored in Fortran order
+    np.savez_compressed(tmp_path / "z.npz", **arrays)
+    with zipfile.ZipFile(tmp_path / "z.npz") as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
+    assert_motions_equal(m, Motion.load(tmp_path / "z.npz"))

@@ -122,6 +122,12 @@ def test_track_result_is_frozen_with_shapes():
     ({"sigma_eps": (0.0, 0.1)}, "sigma_eps"),
     ({"sigma_eps": 0.1}, "sigma_eps"),
     ({"damping_max": (-1.0, 0.1)}, "damping_max"),
+    ({"damped": "False"}, "damped must be True or False, got 'False'"),
+    ({"damped": None}, "damped must be True or False"),
+    ({"damped": 0}, "damped must be True or False"),
+    ({"q0": np.zeros(6) + 1j}, r"q0 must be real \(not complex\)"),
+    ({"T_path": np.broadcast_to(np.eye(4) + 0j, (3, 4, 4))}, r"T_path must be real"),
+    ({"dt": np.complex128(0.01)}, "dt must be a real number"),
 ])
 def test_track_bad_input_raises(kwargs, match):
     args = {"T_path": np.broadcast_to(LEG.fk(np.array([0, 1.3, 0, -0.9, 0.4, 0.0])), (3, 4, 4)),

@@ -197,6 +197,7 @@ def test_plain_spheres_are_not_ellipsoids(mitsuba_variant, base_case):
     scene, _, _, ref = base_case
     d = scene_dict_from(scene)
     T = scene.to_world()
+    T[:, :3, 3] -= scene.camera.eye  # the dict's origin is the eye
     for k, key in enumerate(shape_ids(scene)[:scene.n_shapes]):
         group = d.pop("grp" + key[3:])
         d[key] = {"type": "sphere", "to_world": mitsuba_variant.ScalarTransform4f(T[k].tolist()),
@@ -266,7 +267,7 @@ def test_renders_are_deterministic(mitsuba_variant, base_case):
 
 def test_scene_dict_contract(mitsuba_variant, walk):
     """``mitsuba_scenes.scene_dict``: instanced unit spheres, floor, point light at the eye,
-    pinhole sensor with pixel-centre sampling, direct integrator; loads in scalar_rgb."""
+    pinhole sensor with pixel-centre sampling, direct integrator, all relative to the eye; loads in scalar_rgb."""
     import mitsuba_scenes
 
     d = mitsuba_scenes.scene_dict(walk, 1, "side", 48, 36)
@@ -277,11 +278,17 @@ def test_scene_dict_contract(mitsuba_variant, walk):
     for g in groups:
         assert d[g]["sphere"]["type"] == "sphere" and "to_world" not in d[g]["sphere"]
         assert d[g]["sphere"]["bsdf"]["type"] == "diffuse"
+    # positions relative to the eye (the dict's origin; float32 holds only the scene around it)
+    eye = scene.camera.eye
     M = np.array(d[instances[3]]["to_world"].matrix, dtype=np.float64)
-    assert np.allclose(M, scene.to_world()[3], atol=1e-6)
+    assert np.allclose(M[:3, :3], scene.to_world()[3][:3, :3], atol=1e-6)
+    assert np.allclose(M[:3, 3], scene.centers[3] - eye, atol=1e-6)
     assert d["floor"]["type"] == "rectangle"
-    assert np.allclose(np.array(d["floor"]["to_world"].matrix)[:3, :3], np.diag([scene.floor.half_size_m] * 2 + [1]))
-    assert d["light"]["type"] == "point" and np.allclose(d["light"]["position"], scene.camera.eye)
+    F = np.array(d["floor"]["to_world"].matrix, dtype=np.float64)
+    assert np.allclose(F[:3, :3], np.diag([scene.floor.half_size_m] * 2 + [1]))
+    assert np.allclose(F[:3, 3], scene.floor.center - eye, atol=1e-5)
+    assert d["light"]["type"] == "point" and d["light"]["position"] == [0.0, 0.0, 0.0]
+    assert np.array_equal(np.array(d["sensor"]["to_world"].matrix)[:3, 3], np.zeros(3))
     assert d["integrator"] == {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
     sensor = d["sensor"]
     assert (sensor["type"], sensor["fov_axis"], sensor["fov"]) == ("perspective", "x", scene.camera.fov_deg)
@@ -351,7 +358,7 @@ def test_ellipsoids_plugin_is_not_exact(mitsuba_variant, base_case):
     for k, key in enumerate(shape_ids(scene)[:scene.n_shapes]):
         group = d.pop("grp" + key[3:])
         d[key] = {"type": "ellipsoids", "extent": 1.0,
-                  "centers": mi.TensorXf(scene.centers[k:k + 1].astype(np.float32)),
+                  "centers": mi.TensorXf((scene.centers[k:k + 1] - scene.camera.eye).astype(np.float32)),
                   "scales": mi.TensorXf(scene.semi_axes[k:k + 1].astype(np.float32)),
                   "quaternions": mi.TensorXf(np.array([_quaternion_xyzw(scene.rotations[k])], dtype=np.float32)),
                   "bsdf": group["sphere"]["bsdf"]}
@@ -360,3 +367,125 @@ def test_ellipsoids_plugin_is_not_exact(mitsuba_variant, base_case):
     assert np.mean(ids == ref.segment_id) > 0.98
     cmp = compare(img, ids, ref)
     assert not cmp.silhouettes_ok and not cmp.ok, cmp.summary()
+
+
+# --- far from the {W} origin: Mitsuba works in float32 ---------------------------------------------------------
+# scene_dict_from expresses the scene relative to the camera eye, so a walk far from the origin renders as at the
+# origin. Measured (160x120, frames 0/50/100 of the 2-step walk, views 45 and side, moved by (x, 0.37 x)):
+# bit-identical Mitsuba images at x = 1e3, 1e6 and 5e6 m; in {W} coordinates (before) up to 1.8 %, 99 % and 99.9 %
+# of the pixels changed (_changed_px) there, and no frame passed compare().
+
+#: The far walk of these tests: moved by (1e6, 0.37e6) m.
+FAR_M = 1e6
+
+
+def _moved(motion, dx: float):
+    """``motion`` moved by (dx, 0.37 dx, 0) m: ellipsoid centres and {B}; the named views follow the motion."""
+    import dataclasses
+
+    off = np.array([dx, 0.37 * dx, 0.0])
+    body = np.array(motion.body, dtype=np.float64)
+    body[:, :3, 3] += off
+    return dataclasses.replace(motion, centers=motion.centers + off, body=body)
+
+
+def _changed_px(img, ids, img0, ids0) -> int:
+    """Pixels whose id differs from (img0, ids0) or whose radiance differs by more than REL_TOL (relative, as in
+    :func:`compare`)."""
+    denom = np.maximum(np.abs(img0), REL_FLOOR * max(float(img0.max()), 1e-30))
+    rel = np.max(np.abs(img.astype(np.float64) - img0) / denom, axis=-1)
+    return int(np.sum((ids != ids0) | (rel > REL_TOL)))
+
+
+@pytest.mark.parametrize("shift_m", [1e3, FAR_M, 5e6])
+@pytest.mark.parametrize("view", ["45", "side"])
+def test_far_walk_renders_as_at_the_origin(mitsuba_variant, walk, view, shift_m):
+    from mitsuba_scenes.mitsuba import render_with_segment_ids
+
+    frame = walk.n_frames // 2
+    img0, ids0 = render_with_segment_ids(describe(walk, frame, view, W, H))
+    img, ids = render_with_segment_ids(describe(_moved(walk, shift_m), frame, view, W, H))
+    assert _changed_px(img, ids, img0, ids0) <= ID_MAX_DIFF_PX  # measured: 0 (bit-identical)
+
+
+@pytest.mark.parametrize("view", ["45", "side"])
+@pytest.mark.parametrize("which", ["first", "middle", "last"])
+def test_far_walk_matches_reference(mitsuba_variant, walk, tmp_path, view, which):
+    """At 1e6 m the same comparison as at the origin (``test_mitsuba_matches_reference``) passes."""
+    from mitsuba_scenes.mitsuba import render_with_segment_ids
+
+    frame = {"first": 0, "middle": walk.n_frames // 2, "last": walk.n_frames - 1}[which]
+    scene = describe(_moved(walk, FAR_M), frame, view, W, H)
+    assert np.abs(scene.camera.eye[:2]).min() > 0.3 * FAR_M
+    img, ids = render_with_segment_ids(scene)
+    cmp = assert_matches(img, ids, reference.render(scene), tmp_path, f"far_{view}_f{frame}")
+    assert len([k for k in cmp.id_diff if 0 <= k < scene.n_shapes]) >= 10
+    assert cmp.rel.size > 0.5 * W * H
+
+
+def _world_dict(mi, scene) -> dict:
+    """:func:`scene_dict_from`'s dict with every position in {W} instead of relative to the eye (as before
+    issue "Reliability" 6)."""
+    from mitsuba_scenes.mitsuba import scene_dict_from, shape_ids
+
+    d = scene_dict_from(scene)
+    cam = scene.camera
+    d["sensor"]["to_world"] = mi.ScalarTransform4f().look_at(origin=cam.eye.tolist(), target=cam.target.tolist(),
+                                                             up=cam.up.tolist())
+    d["light"]["position"] = scene.light_position.tolist()
+    T = scene.to_world()
+    for k, key in enumerate(shape_ids(scene)[:scene.n_shapes]):
+        d[key]["to_world"] = mi.ScalarTransform4f(T[k].tolist())
+    M = np.diag([scene.floor.half_size_m] * 2 + [1.0, 1.0])
+    M[:3, 3] = scene.floor.center
+    d["floor"]["to_world"] = mi.ScalarTransform4f(M.tolist())
+    return d
+
+
+def test_world_coordinates_fail_far_away(mitsuba_variant, walk):
+    """The same dict in {W} coordinates: right at the origin, wrong at 1e6 m (float32 spacing 0.06 m there)."""
+    from mitsuba_scenes.mitsuba import render_with_segment_ids
+
+    frame = walk.n_frames // 2
+    near = describe(walk, frame, "45", W, H)
+    img0, ids0 = render_with_segment_ids(near, scene_dict=_world_dict(mitsuba_variant, near))
+    assert compare(img0, ids0, reference.render(near)).ok
+    far = describe(_moved(walk, FAR_M), frame, "45", W, H)
+    img, ids = render_with_segment_ids(far, scene_dict=_world_dict(mitsuba_variant, far))
+    cmp = compare(img, ids, reference.render(far))
+    assert not cmp.silhouettes_ok and not cmp.ok, cmp.summary()
+    assert _changed_px(img, ids, img0, ids0) > 0.2 * W * H
+
+
+def test_coordinates_beyond_the_bound_are_refused(mitsuba_variant, walk):
+    """Waypoints beyond MAX_COORDINATE_M (1e7 m: float64 resolves 1.9e-9 m there) and scenes with a position
+    beyond it or not finite are refused, naming the waypoints or the frame, instead of rendering a wrong or
+    black image."""
+    import dataclasses
+
+    from mitsuba_scenes.mitsuba import figure_dict, render_frame, scene_dict_from
+    from walker.path import MAX_COORDINATE_M, Path
+
+    assert MAX_COORDINATE_M == 1e7
+    Path([[MAX_COORDINATE_M - 1.0, -MAX_COORDINATE_M], [MAX_COORDINATE_M, -MAX_COORDINATE_M]])
+    for bad in ([[0.0, 0.0], [1.1e7, 0.0]], [[0.0, -2e7], [1.0, 0.0]], [[1e20, 0.0], [1e20 + 1e5, 0.0]]):
+        with pytest.raises(ValueError, match=r"waypoints must have \|x\|, \|y\| <= 1e\+07 m"):
+            Path(bad)
+    frame = walk.n_frames // 2
+    scene = describe(walk, frame, "side", 16, 12)
+    scene_dict_from(scene)
+    bound = r"must be finite with \|x\|, \|y\|, \|z\| <= 1e\+07 m"
+    for shift in (1e20, -2e7):
+        moved = dataclasses.replace(scene, centers=scene.centers + [0.0, shift, 0.0])
+        with pytest.raises(ValueError, match=rf"frame {frame}: centers {bound}"):
+            scene_dict_from(moved)
+        with pytest.raises(ValueError, match=rf"frame {frame}: centers"):
+            figure_dict(moved)
+        with pytest.raises(ValueError, match=rf"frame {frame}: centers"):
+            render_frame(moved)
+    far = describe(_moved(walk, 3e7), frame, "side", 16, 12)  # describe places the camera; Mitsuba refuses
+    with pytest.raises(ValueError, match=rf"frame {frame}: centers .* got 3\d+\.\d+ m"):
+        scene_dict_from(far)
+    scene.centers[2, 1] = np.nan  # FrameScene checks at construction; its arrays can still be written
+    with pytest.raises(ValueError, match=rf"frame {frame}: centers .* got nan m"):
+        scene_dict_from(scene)

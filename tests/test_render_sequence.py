@@ -12,6 +12,7 @@ from PIL import Image
 
 import mitsuba_scenes.render as render_mod
 from mitsuba_scenes import reference
+from mitsuba_scenes.job import MANIFEST_NAME
 from mitsuba_scenes.exr import read_exr
 from mitsuba_scenes.mitsuba import render_frame
 from mitsuba_scenes.preview import to_srgb8
@@ -50,7 +51,7 @@ def test_files_written_and_returned(motion, serial_run):
     out, files = serial_run
     want = _exr_names(motion.n_frames, [0, 1, 2]) + list(PREVIEW_NAMES.values())
     assert _names(files) == want
-    assert sorted(p.name for p in out.iterdir()) == sorted(want)  # nothing else (no temporary files)
+    assert sorted(p.name for p in out.iterdir()) == sorted([*want, MANIFEST_NAME])  # no temporaries, no lock
 
 
 def test_exr_frames_are_the_mitsuba_renders_with_attributes(motion, serial_run):
@@ -127,9 +128,9 @@ def test_depth_and_segment_ids_match_the_analytic_tracer(motion, tmp_path):
 
 
 def test_existing_outputs_are_kept_unless_overwrite(motion, tmp_path):
-    files = render_sequence(motion, tmp_path, "45", W, H, frames=[0], workers=1, progress=False)
-    before = {p.name: p.read_bytes() for p in files}
-    with pytest.raises(FileExistsError, match="overwrite=True"):
+    render_sequence(motion, tmp_path, "45", W, H, frames=[0], workers=1, progress=False)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    with pytest.raises(FileExistsError, match=r"another job \(view 45 there, side here\).*overwrite=True"):
         render_sequence(motion, tmp_path, "side", W, H, frames=[0], workers=1, progress=False)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
     files = render_sequence(motion, tmp_path, "side", W, H, frames=[0], workers=1, progress=False,
@@ -181,7 +182,7 @@ def test_unusable_out_dir(motion, tmp_path, no_render):
         render_sequence(motion, f, "45", W, H, frames=[0], progress=False)
 
 
-def test_a_failure_mid_sequence_removes_what_this_call_wrote(motion, tmp_path, monkeypatch):
+def test_a_failure_mid_sequence_keeps_the_finished_frames(motion, tmp_path, monkeypatch):
     (tmp_path / "notes.txt").write_text("keep me")
     calls = []
     real = render_mod._render_job
@@ -193,10 +194,10 @@ def test_a_failure_mid_sequence_removes_what_this_call_wrote(motion, tmp_path, m
         return real(job)
 
     monkeypatch.setattr(render_mod, "_render_job", flaky)
-    with pytest.raises(RuntimeError, match="renderer crashed"):
+    with pytest.raises(RuntimeError, match="renderer crashed") as info:
         render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1, 2], workers=1, progress=False)
-    assert len(calls) == 2
-    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+    assert len(calls) == 2 and (info.value.frames_kept, info.value.frames_total) == (1, 3)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frame_0000.exr", "notes.txt", MANIFEST_NAME]
 
 
 def test_sweep_views_per_frame(motion, tmp_path):
@@ -454,14 +455,14 @@ def test_a_script_without_the_main_guard_gets_one_clear_error(tmp_path, first):
     assert "script.py" in err and "BrokenProcessPool" in err  # raised from the pool's error
     assert "bootstrapping phase" not in err and err.count("Traceback") <= 2 and len(err.splitlines()) < 40, err
     left = [p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file()]
-    assert sorted(left) == sorted(["script.py", *(["first/frame_0000.exr"] if first else [])])
+    assert sorted(left) == sorted(["script.py", *(["first/frame_0000.exr", f"first/{MANIFEST_NAME}"] if first else [])])
 
 
 def test_the_same_script_with_the_main_guard_renders(tmp_path):
     run = _run_script(tmp_path, guard=True)
     assert run.returncode == 0, run.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
-        ["frame_0000.exr", "frame_0001.exr", *PREVIEW_NAMES.values()])
+        ["frame_0000.exr", "frame_0001.exr", *PREVIEW_NAMES.values(), MANIFEST_NAME])
 
 
 # ---- EXR for compositors: RGBA, half floats, far depth, standard attributes --------------------------------
@@ -618,7 +619,8 @@ def test_every_output_honours_the_umask(motion, tmp_path, umask, mode):
 
 
 def test_a_failed_png_takes_its_frames_exr_with_it(motion, tmp_path, monkeypatch):
-    """A frame is its EXR and its PNG: when the PNG of the third frame fails, no file of this call is left."""
+    """A frame is its EXR and its PNG: when the PNG of the third frame fails, its EXR goes too; the two frames
+    finished stay whole, for a resume."""
     calls = []
     real = render_mod.write_png
 
@@ -633,4 +635,30 @@ def test_a_failed_png_takes_its_frames_exr_with_it(motion, tmp_path, monkeypatch
     with pytest.raises(OSError, match="No space left"):
         render_sequence(motion, out, "45", 16, 12, frames=[0, 1, 2, 3], workers=1, progress=False, preview=False,
                         png=True)
-    assert len(calls) == 3 and list(out.iterdir()) == []
+    assert len(calls) == 3
+    assert sorted(p.name for p in out.iterdir()) == ["frame_0000.exr", "frame_0000.png", "frame_0001.exr",
+                                                     "frame_0001.png", MANIFEST_NAME]
+
+
+# --- workers capped to the cores and the memory (mitsuba_scenes._spawn.fitting_workers) ------------------------
+
+
+def test_more_workers_than_cores_are_capped_with_a_warning(motion, tmp_path, monkeypatch):
+    """workers above the core count start no more processes than there are cores: a RuntimeWarning, pointing
+    at the call, says so (more only share the cores, each paying its start and its memory)."""
+    monkeypatch.setattr(render_mod.os, "cpu_count", lambda: 1)
+    with pytest.warns(RuntimeWarning, match="rendering with 1 worker, not workers=3: this machine has 1 core") as w:
+        files = render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1], workers=3, preview=False,
+                                progress=False)
+    assert [x.filename for x in w] == [__file__]
+    assert _names(files)[:2] == _exr_names(motion.n_frames, [0, 1])
+
+
+def test_default_workers_fit_into_the_memory(monkeypatch):
+    from mitsuba_scenes import _spawn
+
+    monkeypatch.setattr(render_mod.os, "cpu_count", lambda: 4)
+    monkeypatch.setattr(_spawn, "available_memory", lambda: 1e9)  # 3840x2160 with depth and ids: ~1.1 GB each
+    assert default_workers(100, 3840, 2160) == 1
+    monkeypatch.setattr(_spawn, "available_memory", lambda: 8e9)
+    assert default_workers(100, 3840, 2160) == 4

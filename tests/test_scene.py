@@ -157,3 +157,69 @@ def test_view_45_may_be_given_as_a_number(walk):
     np.testing.assert_array_equal(a.camera.eye, b.camera.eye)
     with pytest.raises(ValueError, match="view"):
         describe(walk, 3, view=30)
+
+
+class _WholeWalkCounter(np.ndarray):
+    """A Motion array that counts the NumPy operations reading it whole (all F frames at once)."""
+
+    calls = 0
+    frames = 0  # F of the motion under test
+
+    def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
+        plain = [np.asarray(x) if isinstance(x, _WholeWalkCounter) else x for x in inputs]
+        if any(isinstance(x, _WholeWalkCounter) and x.ndim and len(x) == x.frames for x in inputs):
+            type(self).calls += 1
+        return getattr(ufunc, method)(*plain, **kwargs)
+
+
+def _counted_motion(walk):
+    import dataclasses
+
+    _WholeWalkCounter.frames = walk.n_frames
+    return dataclasses.replace(walk, **{name: getattr(walk, name).view(_WholeWalkCounter)
+                                        for name in ("centers", "rotations", "body")})
+
+
+def test_describing_a_frame_does_not_read_the_whole_walk(walk, monkeypatch):
+    """Describing frames is O(1) each: the walk-wide framing (direction, height, bounds, floor) is computed once
+    per motion, for every view and option, then no frame's description reads all frames again."""
+    import dataclasses
+
+    from mitsuba_scenes import cameras
+
+    motion = _counted_motion(walk)
+    computed = []
+    half_extents = cameras._half_extents
+    monkeypatch.setattr(cameras, "_half_extents", lambda m: computed.append(m) or half_extents(m))
+    describe(motion, 0)
+    assert len(computed) == 1 and _WholeWalkCounter.calls > 0
+    _WholeWalkCounter.calls = 0
+    views = [("45", {}), ("side", {"track": False}), ("front", {}), ("45", {"azimuth_deg": 10.0})]
+    for f in range(0, motion.n_frames, 7):
+        for view, opts in views:
+            describe(motion, f, view, 32, 24, **opts)
+    assert _WholeWalkCounter.calls == 0 and len(computed) == 1
+    describe(dataclasses.replace(walk), 0)
+    assert len(computed) == 2  # another Motion: its own framing
+
+
+def test_walk_framing_cache_follows_the_motion(walk):
+    """The cache holds a motion weakly and redoes an entry whose arrays were replaced."""
+    import dataclasses
+    import gc
+    import weakref
+
+    from mitsuba_scenes import cameras
+
+    moved = dataclasses.replace(walk, body=walk.body.copy())
+    before = describe(moved, 0, "45", 32, 24, track=False)
+    assert moved in cameras._FRAMING
+    body = walk.body.copy()
+    body[:, 0, 3] += 5.0
+    object.__setattr__(moved, "body", body)  # a frozen field swapped: the cached framing must not be reused
+    after = describe(moved, 0, "45", 32, 24, track=False)
+    assert after.floor.center[0] == pytest.approx(before.floor.center[0] + 5.0)
+    ref = weakref.ref(moved)
+    del moved
+    gc.collect()
+    assert ref() is None  # the cache did not keep the motion alive

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from walker.validation import (as_float_array, check_finite, check_int, check_range, check_shape, check_transform,
-                               check_vector3)
+from walker.validation import (as_float_array, check_bool, check_finite, check_int, check_range, check_shape,
+                               check_transform, check_vector3)
 
 
 def test_check_range_names_the_parameter_range_and_unit():
@@ -62,3 +62,38 @@ def test_check_transform_wants_rigid_motions():
         check_transform(mirrored)
     with pytest.raises(ValueError, match=r"last row must be \[0, 0, 0, 1\]"):
         check_transform(bottom)
+
+
+@pytest.mark.parametrize("bad", [[1.0, 2.0 + 1e-3j], np.zeros(3, dtype=complex), np.complex128(1.0),
+                                 np.array([1.0, np.complex64(1)], dtype=object), 1j])
+def test_complex_arrays_are_refused_not_truncated(bad):
+    """NumPy casts complex to float by dropping the imaginary part with only a ComplexWarning."""
+    with pytest.raises(ValueError, match=r"^q must be real \(not complex\), got complex values$"):
+        as_float_array(bad, "q")
+    with pytest.raises(ValueError, match=r"^q must be real"):
+        check_shape(bad, (), "q")
+
+
+def test_none_is_not_an_array():
+    with pytest.raises(ValueError, match="^q must be a numeric array, got None$"):
+        as_float_array(None, "q")
+
+
+@pytest.mark.parametrize("bad", [np.complex128(1.0), 1 + 0j, np.array(1.5 + 0j), True, np.bool_(False)])
+def test_check_range_wants_a_real_number_not_a_complex_or_a_bool(bad):
+    with pytest.raises(ValueError, match="^speed must be a real number, got"):
+        check_range(bad, 0, 2, "speed")
+
+
+def test_check_bool_takes_only_booleans():
+    assert check_bool(True, "damped") is True and check_bool(np.bool_(False), "damped") is False
+    for bad in ("False", "True", 0, 1, None, 1.0):
+        with pytest.raises(ValueError, match="^damped must be True or False, got "):
+            check_bool(bad, "damped")
+
+
+def test_available_memory_is_a_byte_count_or_unknown():
+    from walker.validation import available_memory
+
+    free = available_memory()
+    assert free is None or (isinstance(free, int) and free >= 0)

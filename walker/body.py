@@ -27,6 +27,7 @@ ratios; joint ranges from AAOS (1965) normal ranges of motion, except where the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
@@ -37,7 +38,7 @@ from .dual_elbow import DualElbowChain, dual_elbow
 from .elbow import ElbowChain, elbow
 from .skeleton import SEGMENTS
 
-__all__ = ["HumanModel", "PROPORTIONS", "SIDES"]
+__all__ = ["HumanModel", "PROPORTIONS", "PROPORTION_BOUNDS", "SIDES"]
 
 SIDES = ("right", "left")
 
@@ -57,6 +58,31 @@ PROPORTIONS: Mapping[str, float] = {
     "neck_height": 0.870,      # chin height: the head's spherical joint
     "lumbar_height": 0.580,    # design: the back link's joint on Bz0, 0.05 H above the hips
 }
+
+#: Plausible range of each length of ``PROPORTIONS``, fractions of stature H: the 1st-99th percentile range of
+#: the ratio in ANSUR II (US Army 2012, public data: 4082 men and 1986 women pooled) widened on each side by its
+#: own width and rounded outward to 0.001 H, so every ANSUR II subject lies inside. The ANSUR II measure of
+#: each, and its 1st-99th percentile ratio (a proxy scaled by the model's design ratio where ANSUR II has none):
+PROPORTION_BOUNDS: Mapping[str, tuple[float, float]] = MappingProxyType({
+    "thigh": (0.150, 0.318),            # trochanterion - lateral femoral epicondyle height, 0.206-0.262
+    "shank": (0.175, 0.313),            # lateral femoral epicondyle - lateral malleolus height, 0.221-0.267
+    "ankle_height": (0.018, 0.063),     # lateral malleolus height, 0.033-0.048
+    "foot_length": (0.113, 0.193),      # foot length, 0.140-0.166
+    "heel_to_ankle": (0.029, 0.051),    # foot length x 0.040 / 0.152 (design ratio), 0.037-0.044
+    "upper_arm": (0.147, 0.236),        # acromion-radiale length, 0.177-0.206
+    "forearm": (0.104, 0.200),          # radiale-stylion length, 0.136-0.168
+    "hand": (0.080, 0.143),             # hand length, 0.101-0.122
+    "hip_width": (0.050, 0.158),        # bicristal breadth x 0.100 / 0.159 (design ratio), 0.086-0.122
+    "shoulder_width": (0.151, 0.313),   # biacromial breadth, 0.205-0.259
+    "shoulder_height": (0.753, 0.886),  # acromial height, 0.797-0.841
+    "neck_height": (0.809, 0.913),      # cervicale height, 0.844-0.878
+    "lumbar_height": (0.515, 0.699),    # iliocristale height, 0.577-0.638
+})
+#: The same rule for two sums: hip_height (ankle_height + shank + thigh; trochanterion height, 0.482-0.554) and
+#: the fingertips of the arms hanging straight above the floor (shoulder_height - upper_arm - forearm - hand;
+#: acromial height - acromion-radiale - radiale-stylion - hand length, 0.334-0.398: lower end only).
+_HIP_HEIGHT_BOUNDS = (0.410, 0.626)
+_FINGERTIP_MIN = 0.269
 
 # Ellipsoid semi-axes as fractions of H along the segment's local axes (x, y, z). Limbs: x along the bone,
 # from the proximal joint; trunk and head: x forward, y left, z up. Breadths from ANSUR II (chest, hip, head
@@ -94,12 +120,18 @@ class HumanModel:
     height : float, optional (default: 1.75)
         Stature H in metres, in [1.2, 2.2].
     **overrides : float
-        Any length of ``PROPORTIONS`` in metres (e.g. ``thigh=0.45``), replacing ``fraction * height``.
+        Any length of ``PROPORTIONS`` in metres (e.g. ``thigh=0.45``), replacing ``fraction * height``; within
+        ``PROPORTION_BOUNDS[name] * height``: the ANSUR II (2012) 1st-99th percentile range of the length over
+        stature, widened on each side by its own width (e.g. upper_arm 0.147-0.236 H, hip_width 0.050-0.158 H).
 
     Raises
     ------
     ValueError
-        If ``height`` is out of range, an override name is unknown, or a length is not positive and finite.
+        If ``height`` is out of range, an override name is unknown, a length is outside its bounds, or the
+        lengths together are implausible: the hip height (ankle_height + shank + thigh) outside 0.410-0.626 H,
+        the fingertips of the arms hanging straight (shoulder_height - upper_arm - forearm - hand) below
+        0.269 H, heel_to_ankle not less than foot_length, or the heights hip, lumbar, shoulder, neck not
+        increasing. Every subject of ANSUR II passes (same rule, same data).
 
     Attributes
     ----------
@@ -161,19 +193,38 @@ class HumanModel:
             raise ValueError(f"unknown HumanModel length(s) {unknown}; allowed: {sorted(PROPORTIONS)}")
         object.__setattr__(self, "height", height)
         for name, fraction in PROPORTIONS.items():
-            value = overrides.get(name, fraction * height)
-            value = check_range(value, 0.0, 2.5, name, unit="m", lo_open=True)
+            lo, hi = PROPORTION_BOUNDS[name]
+            value = check_range(overrides.get(name, fraction * height), lo * height, hi * height, name,
+                                unit=f"m ({lo:g}-{hi:g} of stature, after ANSUR II 2012: "
+                                     f"walker.body.PROPORTION_BOUNDS) for height {height:g} m")
             object.__setattr__(self, name, value)
+        self._check_sums()
+        self._build_chains()
+        self._build_frames()
+        self._build_ellipsoids()
+
+    def _check_sums(self) -> None:
+        """ValueError for lengths each plausible that together make an impossible body."""
+        H = self.height
         if self.heel_to_ankle >= self.foot_length:
             raise ValueError(f"heel_to_ankle must be less than foot_length ({self.foot_length:g} m), "
                              f"got {self.heel_to_ankle:g}")
+        lo, hi = _HIP_HEIGHT_BOUNDS
+        if not lo * H <= self.hip_height <= hi * H:
+            raise ValueError(f"ankle_height + shank + thigh (the hip height) must be within [{lo * H:.3f}, "
+                             f"{hi * H:.3f}] m ({lo:g}-{hi:g} of stature, after ANSUR II 2012) for height {H:g} m, "
+                             f"got {self.ankle_height:g} + {self.shank:g} + {self.thigh:g} = {self.hip_height:.3f}")
+        tip = self.shoulder_height - self.upper_arm - self.forearm - self.hand
+        if tip < _FINGERTIP_MIN * H:
+            raise ValueError(f"upper_arm + forearm + hand must be at most shoulder_height - {_FINGERTIP_MIN:g} H = "
+                             f"{self.shoulder_height - _FINGERTIP_MIN * H:.3f} m for height {H:g} m (arms hanging "
+                             f"straight end at least {_FINGERTIP_MIN:g} of stature above the floor, after ANSUR "
+                             f"II 2012), got {self.upper_arm:g} + {self.forearm:g} + {self.hand:g} = "
+                             f"{self.upper_arm + self.forearm + self.hand:.3f} (fingertips at {tip:.3f} m)")
         if not self.hip_height < self.lumbar_height < self.shoulder_height < self.neck_height < self.height:
             raise ValueError("heights must increase: hip_height < lumbar_height < shoulder_height < "
                              f"neck_height < height, got {self.hip_height:g}, {self.lumbar_height:g}, "
                              f"{self.shoulder_height:g}, {self.neck_height:g}, {self.height:g} m")
-        self._build_chains()
-        self._build_frames()
-        self._build_ellipsoids()
 
     # ------------------------------------------------------------------ derived geometry
     @property
@@ -348,6 +399,8 @@ class HumanModel:
         rotations : (..., 16, 3, 3); column k is the ellipsoid's k-th local axis in {W}.
         """
         T_B2W = check_shape(body, (4, 4), "body")
+        if not isinstance(joints, Mapping):
+            raise ValueError(f"joints must be a mapping of joint group -> joint values, got {type(joints).__name__}")
         missing = [k for k in ("right_leg", "left_leg", "right_arm", "left_arm", "body", "head") if k not in joints]
         if missing:
             raise ValueError(f"joints is missing {missing}")

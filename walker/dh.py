@@ -36,8 +36,8 @@ _FULL = np.array([[-np.pi, np.pi]] * 6)
 
 
 def wrap_angle(x):
-    """Angles (radians, any shape) wrapped to (-pi, pi]."""
-    x = np.asarray(x, dtype=np.float64)
+    """Angles (radians, any shape) wrapped to (-pi, pi]; ValueError for complex or non-numeric input."""
+    x = as_float_array(x, "angles")
     return np.pi - np.mod(np.pi - x, _TWO_PI)
 
 
@@ -136,6 +136,8 @@ def _check_limits(limits, name: str = "limits") -> np.ndarray:
 
 
 def _check_length(x, name: str) -> float:
+    if isinstance(x, (bool, complex)) or getattr(getattr(x, "dtype", None), "kind", "") in ("b", "c"):
+        raise ValueError(f"{name} must be a real positive finite length in metres, got {x!r}")
     try:
         v = float(x)
     except (TypeError, ValueError) as exc:
@@ -416,7 +418,8 @@ class DHChain:
 
         Raises
         ------
-        ValueError naming ``T_path``, ``q0``, ``dt``, ``gain``, ``sigma_eps`` or ``damping_max``.
+        ValueError naming ``T_path``, ``q0``, ``dt``, ``gain``, ``sigma_eps``, ``damping_max`` or ``damped``
+        (True or False only: a string such as "False" is refused).
         """
         return track(self, T_path, q0, dt=dt, gain=gain, sigma_eps=sigma_eps, damping_max=damping_max,
                      damped=damped)

@@ -13,22 +13,14 @@ from typing import Mapping
 
 import numpy as np
 
+from ._contract import JOINT_SIZES, SIDES, check_motion
+from ._npz import NpzReader
 from .bvh import write_bvh
 from .files import write_atomic
 from .skeleton import JOINT_GROUPS, PARENTS, SEGMENTS
 from .usd import write_usd
 
 __all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "Motion"]
-
-def _rotation_check(R: np.ndarray) -> tuple[float, np.ndarray]:
-    """(max |R^T R - I|, det R) for rotations (..., 3, 3), from the columns' dot products (cheap on many)."""
-    m = np.ascontiguousarray(np.asarray(R, dtype=np.float64).reshape(-1, 9).T)  # rows: R00 R01 ... R22
-    x, y, z = m[0::3], m[1::3], m[2::3]  # the three columns, each (3, N)
-    err = max(float(np.abs(v).max()) for v in (
-        (x * x).sum(0) - 1.0, (y * y).sum(0) - 1.0, (z * z).sum(0) - 1.0,
-        (x * y).sum(0), (x * z).sum(0), (y * z).sum(0)))
-    det = z[0] * (x[1] * y[2] - x[2] * y[1]) + z[1] * (x[2] * y[0] - x[0] * y[2]) + z[2] * (x[0] * y[1] - x[1] * y[0])
-    return err, det
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +41,11 @@ class Motion:
     anchors : (16, 3) or None; the point where each segment joins its parent (``PARENTS``), in the
         segment's local ellipsoid coordinates, metres (the waist's is the {B} origin). Used by exports.
     meta : free-form scalars describing how the motion was made (speed, stature, cycle timing...).
+
+    Construction checks the contract (``walker._contract``): the shapes above with F >= 1 frames and any
+    number S >= 1 of distinct segments, real dtypes, finite values, strictly increasing times, proper
+    rotations, rigid body poses, positive semi-axes, 6 or 3 variables a joint group, phase labels 0..3, bool
+    contacts; anything else is a ValueError naming the field and the first offending frame.
     """
 
     times: np.ndarray
@@ -64,23 +61,7 @@ class Motion:
     meta: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self):
-        F = len(self.times)
-        S = len(self.segments)
-        if self.centers.shape != (F, S, 3):
-            raise ValueError(f"centers must have shape ({F}, {S}, 3), got {self.centers.shape}")
-        if self.semi_axes.shape not in ((S, 3), (F, S, 3)):
-            raise ValueError(f"semi_axes must have shape ({S}, 3) or ({F}, {S}, 3), got {self.semi_axes.shape}")
-        if self.rotations.shape != (F, S, 3, 3):
-            raise ValueError(f"rotations must have shape ({F}, {S}, 3, 3), got {self.rotations.shape}")
-        if self.body.shape != (F, 4, 4):
-            raise ValueError(f"body must have shape ({F}, 4, 4), got {self.body.shape}")
-        if self.rotations.size:
-            err, det = _rotation_check(self.rotations)
-            if not err <= 1e-6 or np.any(det <= 0):
-                raise ValueError("rotations must be rotation matrices (orthonormal columns, det +1); "
-                                 f"max |R^T R - I| = {err:.3g}")
-        if not np.all(np.isfinite(self.centers)) or not np.all(self.semi_axes > 0):
-            raise ValueError("centers must be finite and semi_axes positive (metres)")
+        check_motion(self)  # walker._contract: shapes, dtypes, finiteness, monotone times, rotations, ...
 
     @property
     def n_frames(self) -> int:
@@ -103,7 +84,8 @@ class Motion:
         FileExistsError
             ``path`` exists and ``overwrite`` is False.
         ValueError
-            A ``meta`` value cannot be stored as JSON, or ``path`` is not a regular file (a device, FIFO or
+            A ``meta`` value cannot be stored as JSON, or ``meta`` would not load again (JSON of more than
+            2**20 characters or nested deeper than 32), or ``path`` is not a regular file (a device, FIFO or
             link is never replaced).
         FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError
             As ``walker.files.check_target``: no folder, not a folder, a folder at ``path``, not writable.
@@ -135,61 +117,31 @@ class Motion:
 
     @classmethod
     def load(cls, path) -> "Motion":
-        """Read a motion written by :meth:`save`.
+        """Read a motion written by :meth:`save`, trusting nothing in the file.
+
+        The archive is opened by ``walker._npz.NpzReader``: before anything is decompressed the members'
+        declared sizes must total at most 1 GiB and 1000 times the file's size, and each ``.npy`` header's
+        dtype (plain numbers or strings, never objects) and shape must match the member's size and the
+        Motion contract; data is read in chunks up to the declared size. ``layout_json`` and ``meta_json``
+        must be JSON objects of at most 2**20 characters nested at most 32 deep. The arrays then pass
+        ``Motion.__post_init__`` (``walker._contract``: finite values, strictly increasing times, proper
+        rotations, rigid body poses, positive semi-axes, joint counts, phase labels).
 
         Raises
         ------
-        FileNotFoundError
-            ``path`` does not exist.
+        FileNotFoundError, IsADirectoryError, PermissionError
+            ``path`` does not exist, is a folder, or cannot be read.
         ValueError
-            The file is not a walker motion archive, or a key is missing (the message names it), or the
-            arrays do not have the shapes of the Motion contract.
+            Anything else: ``"<path> is not a saved walker.Motion (<reason>)"``, the reason naming the key
+            or field (``missing key 'times'``, ``motion.times must be strictly increasing, ...``), for an
+            empty, truncated or corrupt file, a file of another kind, a zip bomb, or a contract violation.
         """
+        with NpzReader(path, "walker.Motion") as npz:
+            fields = _read_fields(npz)
         try:
-            npz = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            if isinstance(exc, FileNotFoundError):
-                raise
-            raise ValueError(f"path {str(path)!r} is not a readable .npz motion file: {exc}") from exc
-        with npz:
-            try:
-                data = {k: npz[k] for k in npz.files}
-            except (OSError, ValueError) as exc:
-                raise ValueError(f"motion file {str(path)!r} holds unreadable arrays: {exc}") from exc
-
-        def need(key: str) -> np.ndarray:
-            if key not in data:
-                raise ValueError(f"motion file {str(path)!r} is missing key {key!r}")
-            return data[key]
-
-        fmt = str(need("format"))
-        if fmt != _FORMAT:
-            raise ValueError(f"motion file {str(path)!r} has format {fmt!r}, expected {_FORMAT!r}")
-        try:
-            layout = json.loads(str(need("layout_json")))
-            meta = json.loads(str(need("meta_json")))
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"motion file {str(path)!r} has corrupt JSON: {exc}") from exc
-        if not isinstance(layout, dict) or not isinstance(meta, dict):
-            raise ValueError(f"motion file {str(path)!r}: layout_json and meta_json must hold JSON objects")
-        mappings = {}
-        for group in _MAPPINGS:
-            if group not in layout:
-                raise ValueError(f"motion file {str(path)!r} is missing key {group!r} in layout_json")
-            mappings[group] = {k: need(f"{group}.{k}") for k in layout[group]}
-        return cls(
-            times=need("times"),
-            segments=tuple(str(s) for s in need("segments")),
-            centers=need("centers"),
-            semi_axes=need("semi_axes"),
-            rotations=need("rotations"),
-            joints=mappings["joints"],
-            body=need("body"),
-            phase=mappings["phase"],
-            contact=mappings["contact"],
-            anchors=data.get("anchors"),
-            meta=meta,
-        )
+            return cls(**fields)
+        except ValueError as exc:
+            raise ValueError(npz.refuse(str(exc))) from exc
 
     def to_bvh(self, path, *, overwrite: bool = False, unit: str = "m", up: str = "y",
                euler_order: str = "auto", parents=None, frame_time_s: float | None = None) -> Path:
@@ -216,6 +168,14 @@ _FORMAT = "walker.Motion/1"
 _MAPPINGS = ("joints", "phase", "contact")
 
 
+#: Bounds of the JSON members: characters and nesting depth (a walk's meta is about 1,000 characters, 2 deep).
+_MAX_JSON_CHARS = 1 << 20
+_MAX_JSON_DEPTH = 32
+#: The kinds of dtype each member may hold: real numbers, integers, bools, strings.
+_REAL, _INT, _BOOL, _TEXT = "fiu", "iu", "b", "U"
+_KINDS = {_REAL: "real numbers (a float or integer dtype)", _INT: "integers", _BOOL: "bools", _TEXT: "text"}
+
+
 def _meta_to_json(meta: Mapping[str, object]) -> str:
     def default(obj):
         if isinstance(obj, np.generic):
@@ -225,7 +185,109 @@ def _meta_to_json(meta: Mapping[str, object]) -> str:
         raise TypeError(type(obj).__name__)
 
     try:
-        return json.dumps(dict(meta), default=default)
+        text = json.dumps(dict(meta), default=default)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"meta values must be JSON-serialisable (numbers, strings, lists, dicts), "
                          f"got {exc}") from exc
+    problem = _json_problem(text, json.loads(text))
+    if problem:
+        raise ValueError(f"meta must be loadable again: {problem}")
+    return text
+
+
+def _json_problem(text: str, value) -> str | None:
+    """Why ``value`` (parsed from ``text``) is refused in a motion file, or None."""
+    if len(text) > _MAX_JSON_CHARS:
+        return f"its JSON text has {len(text)} characters, at most {_MAX_JSON_CHARS}"
+    stack = [(value, 1)]
+    while stack:
+        v, depth = stack.pop()
+        if isinstance(v, (dict, list)):
+            if depth > _MAX_JSON_DEPTH:
+                return f"its JSON nests deeper than {_MAX_JSON_DEPTH} levels"
+            stack.extend((w, depth + 1) for w in (v.values() if isinstance(v, dict) else v))
+    return None
+
+
+def _expect(npz: NpzReader, name: str, shapes, kinds: str, max_items: int | None = None):
+    """A header check for ``NpzReader.read``: dtype kind in ``kinds``, shape in ``shapes`` (None: any 1-D),
+    at most ``max_items`` characters a string."""
+    label = f"member {name!r}" if name in ("format", "layout_json", "meta_json") else f"motion.{name}"
+
+    def check(shape: tuple[int, ...], dtype: np.dtype) -> None:
+        if dtype.kind not in kinds:
+            raise ValueError(npz.refuse(f"{label} must hold {_KINDS[kinds]}, got dtype {dtype}"))
+        if (shape not in shapes) if shapes is not None else len(shape) != 1:
+            want = " or ".join(str(s) for s in shapes) if shapes is not None else "(n,)"
+            raise ValueError(npz.refuse(f"{label} must have shape {want}, got {shape}"))
+        if max_items is not None and dtype.itemsize > 4 * max_items:
+            raise ValueError(npz.refuse(f"{name} holds strings of {dtype.itemsize // 4} characters, "
+                                        f"at most {max_items}"))
+    return check
+
+
+def _need(npz: NpzReader, key: str, check) -> np.ndarray:
+    if key not in npz.members:
+        raise ValueError(npz.refuse(f"missing key {key!r}"))
+    return npz.read(key, check)
+
+
+def _json_member(npz: NpzReader, key: str) -> dict:
+    text = str(_need(npz, key, _expect(npz, key, ((),), _TEXT, _MAX_JSON_CHARS)).item())
+    try:
+        value = json.loads(text)
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, over-long integers, deep nesting
+        raise ValueError(npz.refuse(f"{key} is not valid JSON: {exc}")) from exc
+    if not isinstance(value, dict):
+        raise ValueError(npz.refuse(f"{key} must hold a JSON object, got {type(value).__name__}"))
+    problem = _json_problem(text, value)
+    if problem:
+        raise ValueError(npz.refuse(f"{key}: {problem}"))
+    return value
+
+
+def _layout(npz: NpzReader) -> dict[str, list[str]]:
+    """The mapping keys of ``layout_json``, checked against the contract and the archive's members."""
+    layout = _json_member(npz, "layout_json")
+    allowed = {"joints": JOINT_GROUPS, "phase": SIDES, "contact": SIDES}
+    for group in _MAPPINGS:
+        if group not in layout:
+            raise ValueError(npz.refuse(f"missing key {group!r} in layout_json"))
+        keys = layout[group]
+        if not isinstance(keys, list) or len(set(map(str, keys))) != len(keys) or \
+                any(k not in allowed[group] for k in keys):
+            raise ValueError(npz.refuse(f"layout_json[{group!r}] must list distinct names among "
+                                        f"{', '.join(allowed[group])}, got {keys!r}"))
+    extra = set(layout) - set(_MAPPINGS)
+    if extra:
+        raise ValueError(npz.refuse(f"layout_json has unknown keys {sorted(extra)}"))
+    known = {"format", "times", "segments", "centers", "semi_axes", "rotations", "body", "anchors",
+             "layout_json", "meta_json"} | {f"{g}.{k}" for g in _MAPPINGS for k in layout[g]}
+    unknown = sorted(set(npz.members) - known)
+    if unknown:
+        raise ValueError(npz.refuse(f"unexpected arrays {unknown}"))
+    return layout
+
+
+def _read_fields(npz: NpzReader) -> dict:
+    """The keyword arguments of ``Motion`` read from ``npz``, each header checked before its data is read."""
+    fmt = str(_need(npz, "format", _expect(npz, "format", ((),), _TEXT, 64)).item())
+    if fmt != _FORMAT:
+        raise ValueError(npz.refuse(f"format {fmt!r}, expected {_FORMAT!r}"))
+    layout = _layout(npz)
+    meta = _json_member(npz, "meta_json")
+    times = _need(npz, "times", _expect(npz, "times", None, _REAL))
+    segments = _need(npz, "segments", _expect(npz, "segments", None, _TEXT, 256))
+    F, S = len(times), len(segments)
+    real = {"centers": ((F, S, 3),), "semi_axes": ((S, 3), (F, S, 3)), "rotations": ((F, S, 3, 3),),
+            "body": ((F, 4, 4),), "anchors": ((S, 3),)}
+    arrays = {k: _need(npz, k, _expect(npz, k, v, _REAL)) for k, v in real.items()
+              if k != "anchors" or k in npz.members}
+    mappings = {}
+    for group, kinds in (("joints", _REAL), ("phase", _INT), ("contact", _BOOL)):
+        mappings[group] = {k: _need(npz, f"{group}.{k}", _expect(
+            npz, f"{group}[{k!r}]", ((F, JOINT_SIZES[k]) if group == "joints" else (F,),), kinds))
+            for k in layout[group]}
+    anchors = arrays.pop("anchors", None)
+    return dict(times=times, segments=tuple(str(s) for s in segments), **arrays, **mappings, anchors=anchors,
+                meta=meta)

@@ -16,10 +16,16 @@ import numpy as np
 from ._curves import smoothstep
 from .validation import as_float_array, check_finite, check_range
 
-__all__ = ["Path", "MAX_TURN_DEG"]
+__all__ = ["Path", "MAX_TURN_DEG", "MAX_COORDINATE_M"]
 
 #: Sharpest allowed turn at a waypoint, degrees (a U-turn cannot be blended into a walk).
 MAX_TURN_DEG = 120.0
+
+#: Largest |x| or |y| of a waypoint, metres (and of any position ``mitsuba_scenes`` renders). float64 spacing
+#: is 1.9e-9 m at 1e7 m, about the 1e-9 m planning resolves (waypoints closer are duplicates); a walk planned
+#: there matches the walk at the origin, translated, within 3e-5 m (4e-7 m at 1e6 m, 7e-4 m at 1e9 m, 0.1 m at
+#: 1e12 m). 1e7 m still holds map coordinates (UTM: eastings < 1e6 m, northings < 1e7 m).
+MAX_COORDINATE_M = 1e7
 
 _DEDUP_TOL_M = 1e-9
 
@@ -31,7 +37,8 @@ class Path:
     Parameters
     ----------
     waypoints : array-like, shape (N, 2)
-        Floor points (x, y) in metres; at least two distinct points. Consecutive duplicates are dropped.
+        Floor points (x, y) in metres, |x|, |y| <= ``MAX_COORDINATE_M``; at least two distinct points.
+        Consecutive duplicates are dropped.
     speeds : float or array-like, shape (N - 1,), optional
         Walking speed on each segment in m/s (> 0), or one speed for all; None lets ``walk`` use its
         ``speed``. The model's allowed range is checked by ``walker.walk``.
@@ -44,8 +51,9 @@ class Path:
     Raises
     ------
     ValueError
-        Naming ``waypoints`` (shape, non-finite, fewer than 2 distinct points, a turn sharper than
-        ``MAX_TURN_DEG``), ``speeds`` (shape, non-finite, <= 0), ``corner_radius`` or ``transition_m``.
+        Naming ``waypoints`` (shape, non-finite, beyond ``MAX_COORDINATE_M``, fewer than 2 distinct points, a
+        turn sharper than ``MAX_TURN_DEG``), ``speeds`` (shape, non-finite, <= 0), ``corner_radius`` or
+        ``transition_m``.
     """
 
     waypoints: np.ndarray
@@ -70,6 +78,9 @@ class Path:
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise ValueError(f"waypoints must have shape (N, 2), got {pts.shape}")
         check_finite(pts, "waypoints")
+        if np.any(np.abs(pts) > MAX_COORDINATE_M):
+            raise ValueError(f"waypoints must have |x|, |y| <= {MAX_COORDINATE_M:g} m (MAX_COORDINATE_M: float64 "
+                             f"resolves 2e-9 m there), got {np.abs(pts).max():g} m")
         keep = np.ones(len(pts), dtype=bool)
         if len(pts) > 1:
             keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > _DEDUP_TOL_M

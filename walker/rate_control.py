@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import check_range, check_shape, check_transform
+from .validation import check_bool, check_range, check_shape, check_transform
 
 __all__ = ["ChainTrack", "track"]
 
@@ -55,6 +55,7 @@ def track(chain, T_path, q0, *, dt: float = 0.01, gain: float = 20.0,
           damping_max: tuple[float, float] = (0.04, 0.10), damped: bool = True) -> ChainTrack:
     """``chain.track(T_path, q0, ...)``: the parameters, result and errors are documented there."""
     T_path, q, dt, gain, eps, lmax = _checked(T_path, q0, dt, gain, sigma_eps, damping_max)
+    damped = check_bool(damped, "damped")
     N = T_path.shape[0]
     pj, oj = list(chain.position_joints), list(chain.orientation_joints)
     x_d = chain._task_point_desired(T_path)                       # (N, 3)

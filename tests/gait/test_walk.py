@@ -1,5 +1,7 @@
 """walker.gait.walk: argument checks, the Motion contract, progression along the path, the leg phases."""
 
+import importlib
+
 import numpy as np
 import pytest
 
@@ -31,6 +33,11 @@ def model():
     ({"fps": 30.0}, "pass samples_per_step .* or fps .*, not both"),
     ({"fps": 30.0, "samples_per_step": None, "symmetric": True}, "symmetric must be False or None with fps"),
     ({"fps": 1.0, "samples_per_step": None, "steps": 1}, "fps must give at least 2 frames"),
+    ({"speed": True}, "speed must be a real number, got True"),
+    ({"speed": np.complex128(1.3)}, "speed must be a real number"),
+    ({"speed": None}, "speed must be a number, got None"),
+    ({"steps": None}, "steps must be an integer, got None"),
+    ({"start": None}, "start must be one of"),
 ])
 def test_walk_rejects_bad_input(model, kw, match):
     args = {"speed": 1.3, "steps": 2, "samples_per_step": 10, **kw}
@@ -45,6 +52,59 @@ def test_walk_rejects_bad_model_and_path_speeds(model):
         walker.walk(model, 1.3, 2, path=walker.Path([[0, 0], [5, 0], [9, 0]], [1.3, 2.9]))
     with pytest.raises(ValueError, match="symmetric must be False or None"):
         walker.walk(model, 1.3, 2, path=walker.Path([[0, 0], [5, 0], [9, 3]], 1.3), symmetric=True)
+
+
+# --------------------------------------------------------------------------------------------- memory
+def test_walk_refuses_what_does_not_fit_before_planning(model, monkeypatch):
+    """The estimate is checked against the memory available before anything is planned or allocated."""
+    walk_module = importlib.import_module("walker.gait.walk")
+    monkeypatch.setattr(walk_module.GaitPlan, "build", None)  # not reached
+    monkeypatch.setattr(walk_module, "available_memory", lambda: 16 * 2 ** 30)
+    with pytest.raises(ValueError, match=r"^steps x samples_per_step = 100000 x 100000 make 1e\+10 frames, which "
+                                         r"need about 6\d\.\d TiB \(6\.9 kB a frame\), more than the 16\.0 GiB of "
+                                         r"memory available: use fewer steps or samples_per_step$"):
+        walker.walk(model, 1.3, 100_000, samples_per_step=100_000)  # was MemoryError: 74.5 GiB
+    with pytest.raises(ValueError, match=r"^steps = 100000 at fps = 1000 make 5\.\d+e\+07 frames, .* use fewer "
+                                         r"steps or a lower fps$"):
+        walker.walk(model, 1.3, 100_000, fps=1000.0)
+    monkeypatch.setattr(walk_module, "available_memory", lambda: 10 * 2 ** 20)
+    with pytest.raises(ValueError, match=r"x 100 make 2e\+03 frames, which need about 14\.\d MiB .* more than "
+                                         r"the 10\.0 MiB of memory available"):
+        walker.walk(model, 1.3, 20, samples_per_step=100)
+    monkeypatch.setattr(walk_module, "available_memory", lambda: None)  # unknown: no check
+    monkeypatch.undo()
+    assert walker.walk(model, 1.3, 20, samples_per_step=100).n_frames == 2001
+
+
+@pytest.mark.parametrize("kw", [
+    {"steps": 6, "samples_per_step": 400, "symmetric": False},
+    {"steps": 12, "samples_per_step": 150, "start": "standing", "stop": "standing"},
+    {"steps": 8, "samples_per_step": None, "fps": 240.0},
+    {"steps": 10, "samples_per_step": 200, "path": walker.Path([[0, 0], [3, 0], [6, 3]], [1.0, 1.6])},
+    {"steps": 10, "samples_per_step": 400},
+    {"steps": 1, "samples_per_step": 10, "symmetric": False},
+])
+def test_memory_estimate_bounds_the_measured_peak(model, kw, monkeypatch):
+    """The estimate walk checks is at least its peak (tracemalloc: NumPy's allocations) and at most 4 times it;
+    its frame count is exact but for the held frames (estimated) or, with fps, the fewest the walk can have."""
+    import tracemalloc
+
+    walk_module = importlib.import_module("walker.gait.walk")
+    estimates = []
+    estimate = walk_module.estimated_bytes
+    monkeypatch.setattr(walk_module, "estimated_bytes", lambda *a: estimates.append(estimate(*a)) or estimates[-1])
+    tracemalloc.start()
+    try:
+        motion = walker.walk(model, 1.3, **kw)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    (frames, need), = estimates
+    assert peak <= need <= 4 * peak
+    if kw.get("fps") is None:
+        assert 0.99 * motion.n_frames <= frames <= 1.01 * motion.n_frames
+    else:
+        assert 0.8 * motion.n_frames <= frames <= motion.n_frames
 
 
 # ------------------------------------------------------------------------------------------------ fps

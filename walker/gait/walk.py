@@ -7,14 +7,14 @@ import numpy as np
 from ..body import HumanModel
 from ..motion import SEGMENTS, Motion
 from ..path import Path
-from ..validation import check_int, check_range
+from ..validation import available_memory, check_int, check_range
 from .boulic import RV_RANGE, cycle_laws, speed_range
 from .limbs import SolvedFrames, solve_direct
 from .plan import GaitPlan
 from .symmetry import solve_symmetric
 from .transitions import ENDS, HOLD_S, SpeedEnvelope, ramp_cycles
 
-__all__ = ["walk", "min_steps"]
+__all__ = ["walk", "min_steps", "estimated_bytes"]
 
 
 #: Frames per step when neither ``samples_per_step`` nor ``fps`` is given.
@@ -22,6 +22,17 @@ DEFAULT_SAMPLES_PER_STEP = 50
 
 #: Frame rates ``walk(fps=...)`` accepts, frames per second.
 FPS_RANGE = (1.0, 1000.0)
+
+#: Bytes a Motion holds per frame: times, centers (16, 3), rotations (16, 3, 3), body (4, 4), 30 joint values
+#: and 2 phases (float64 / int64), 2 contact flags (bool).
+MOTION_BYTES_PER_FRAME = 8 * (1 + 16 * 3 + 16 * 9 + 16 + 30 + 2) + 2
+
+#: Peak memory of ``walk`` over the size of the Motion it returns: measured with tracemalloc at 1,000 to 85,000
+#: frames, 1.1-1.5 with the symmetry shortcut and 3.0-3.3 with the limbs solved directly; with a margin.
+PEAK_FACTOR = 3.6
+
+#: Peak memory of ``walk`` that does not grow with the frames (the plan, the solver's tables), bytes.
+BASE_BYTES = 2 ** 20
 
 
 def walk(model: HumanModel, speed, steps, samples_per_step=None, path=None, *, symmetric=None, start="steady",
@@ -76,11 +87,14 @@ def walk(model: HumanModel, speed, steps, samples_per_step=None, path=None, *, s
     ------
     ValueError
         Naming ``model``, ``speed`` (with the allowed range in m/s), ``steps``, ``samples_per_step``, ``fps``,
-        ``path`` / ``speeds`` or ``symmetric``; or if a pose is infeasible for the model.
+        ``path`` / ``speeds`` or ``symmetric``; naming ``steps`` and ``samples_per_step`` (or ``fps``) if the
+        walk's estimated peak memory (``estimated_bytes``, about 7 kB a frame) exceeds the memory available,
+        before anything is allocated; or if a pose is infeasible for the model.
     """
     sps, fps, symmetric = _sampling(samples_per_step, fps, symmetric)
     speed, steps, sps, path, symmetric, envelope = _validate(model, speed, steps, sps, path, symmetric,
                                                              start, stop)
+    _check_memory(model, speed, steps, sps, fps, path, envelope)
     periodic = path.is_straight and path.is_uniform and envelope is None
     plan = GaitPlan.build(model, path, speed, steps, periodic=periodic, envelope=envelope)
     phi0 = 0.0 if envelope is None else envelope.phi_first
@@ -114,6 +128,41 @@ def _sampling(samples_per_step, fps, symmetric) -> tuple[int, float | None, bool
         raise ValueError("symmetric must be False or None with fps (frames uniform in time do not fall on the "
                          "same phases in every cycle)")
     return DEFAULT_SAMPLES_PER_STEP, fps, False
+
+
+def estimated_bytes(model, speed, steps, sps, fps, path, envelope) -> tuple[float, float]:
+    """(frames, peak bytes) of a walk with checked arguments, before it is planned: the frames from the steps and
+    ``sps`` (exact but for the held frames, counted at the steady frame rate) or, with ``fps``, at the fastest
+    of the path's speeds (the fewest the walk can have); bytes = BASE_BYTES + frames x MOTION_BYTES_PER_FRAME x
+    PEAK_FACTOR."""
+    v = speed if path.speeds is None else float(np.max(path.speeds))
+    cycle_s = float(cycle_laws(v / model.hip_height).cycle_s)
+    phi0, ends = (0.0, 0) if envelope is None else (envelope.phi_first, int(envelope.start) + int(envelope.stop))
+    rate = 2 * sps / cycle_s if fps is None else fps  # frames per second in steady gait
+    if fps is None:
+        frames = (steps / 2 - phi0) * 2 * sps + 1 + ends * HOLD_S * rate
+    else:
+        frames = ((steps / 2 - phi0) * cycle_s + ends * HOLD_S) * rate
+    return frames, BASE_BYTES + frames * MOTION_BYTES_PER_FRAME * PEAK_FACTOR
+
+
+def _check_memory(model, speed, steps, sps, fps, path, envelope) -> None:
+    """ValueError naming ``steps`` and ``samples_per_step`` (or ``fps``) if the walk cannot fit in memory."""
+    free = available_memory()
+    frames, need = estimated_bytes(model, speed, steps, sps, fps, path, envelope)
+    if free is None or need <= free:
+        return
+    what = f"steps x samples_per_step = {steps} x {sps}" if fps is None else f"steps = {steps} at fps = {fps:g}"
+    raise ValueError(f"{what} make {frames:.3g} frames, which need about {_bytes(need)} "
+                     f"({MOTION_BYTES_PER_FRAME * PEAK_FACTOR / 1e3:.1f} kB a frame), more than the {_bytes(free)} "
+                     f"of memory available: use fewer steps or {'samples_per_step' if fps is None else 'a lower fps'}")
+
+
+def _bytes(n: float) -> str:
+    for unit, size in (("TiB", 2 ** 40), ("GiB", 2 ** 30), ("MiB", 2 ** 20)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{n / 2 ** 10:.1f} KiB"
 
 
 def _phases_at_fps(prog, phi0: float, phi_end: float, fps: float, stop: bool) -> np.ndarray:

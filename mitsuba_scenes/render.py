@@ -17,10 +17,10 @@ job (``mitsuba_scenes.job``), which the same call resumes after an interruption.
 
 from __future__ import annotations
 
-import dataclasses
+import itertools
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
@@ -30,27 +30,31 @@ from walker.validation import check_int
 
 from . import _spawn
 from ._spawn import MainGuardError
-from .exr import camera_attributes, check_far_depth, expected_frame_bytes, frames_per_second, write_exr
+from .exr import expected_frame_bytes, write_exr
+from .frame_jobs import GIF_MAX_WIDTH, FrameJobs
+from .frame_jobs import FrameJob as _Job
+from .frame_jobs import FrameResult as _Result
 from .job import Job, identity
 from .outputs import (PREVIEW_NAMES, check_arguments, check_out_dir, frame_digits, frame_filename, plan_outputs,
                       stored_rgb)
 from .outputs import check_numbers as _check_numbers
 from .outputs import resolve_frames as _resolve_frames
 from .preview import gif_timing, to_srgb8, write_gif, write_png
-from .scene import FrameScene, describe
+from .scene import FrameScene
 from .strobe import held_frames, strobe_frames, strobe_scene, strobe_view
 from .sweeps import load_sweep
 
 __all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES", "GIF_MAX_WIDTH", "GIF_MAX_FRAMES",
            "default_workers", "aux_channels", "MainGuardError"]
 
-#: Largest width of the GIF frames: wider frames are box-averaged by an integer factor (aspect kept), so
-#: the animation stays small and quick to encode.
-GIF_MAX_WIDTH = 320
 
 #: Most frames in the GIF: longer sequences keep every k-th frame (each shown until the next one's time, so the
 #: animation still runs in real time), which bounds the preview's memory and size.
 GIF_MAX_FRAMES = 250
+
+#: Jobs queued per pool worker: enough that no worker waits for the next scene, few enough that a
+#: 100,000-frame job never holds its scenes in memory (they are described as they are submitted).
+POOL_QUEUE_PER_WORKER = 4
 
 #: A pool pays off above about this many 640x480-frame equivalents of work. Measured with bench/render.py on
 #: the 2-core machine (ZIP, previews on): starting 2 spawn workers costs ~0.4 s; 640x480: 16 frames 1.6 s
@@ -99,41 +103,6 @@ def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
     if segment_ids:
         out["segment_id"] = (ids.astype(np.int64) + 1).astype(np.uint32)
     return out
-
-
-@dataclasses.dataclass(frozen=True)
-class _Job:
-    """One frame for a worker: the scene and where/how to write it (all picklable)."""
-
-    scene: FrameScene
-    path: str
-    attributes: dict
-    depth: bool
-    segment_ids: bool
-    overwrite: bool
-    thumb_factor: int | None
-    compression: str
-    keep_full: bool
-    half: bool = False
-    far_depth: float | None = None
-    cryptomatte: bool = False
-    layout: str = "standard"
-    exr: bool = True
-    png_path: str | None = None
-
-
-@dataclasses.dataclass(frozen=True)
-class _Result:
-    path: str | None  # the EXR (None when only a PNG is written)
-    thumb: np.ndarray | None
-    full: np.ndarray | None
-    seconds: dict
-    png_path: str | None = None
-
-    @property
-    def files(self) -> list[Path]:
-        """The frame's files: its EXR and/or PNG."""
-        return [Path(p) for p in (self.path, self.png_path) if p is not None]
 
 
 def _init_worker(parent: int | None = None) -> None:
@@ -211,15 +180,29 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
     with _spawn.terminating_signals():
         pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx,
                                    initializer=_init_worker, initargs=(os.getpid(),))
-        futures = {}
+        futures, queue = {}, iter(range(len(jobs)))
+
+        def submit(count: int) -> set:
+            """Submit the next ``count`` jobs (made now: see FrameJobs), each recorded with its future."""
+            new = set()
+            with _spawn.deferred_signals():  # a signal here waits until the submitted jobs are recorded
+                for k in itertools.islice(queue, count):
+                    fut = pool.submit(_render_job, jobs[k])
+                    futures[fut] = k
+                    new.add(fut)
+            return new
+
         try:
-            with _spawn.deferred_signals():  # a signal here waits until every job is submitted and recorded
-                futures = {pool.submit(_render_job, job): k for k, job in enumerate(jobs)}
+            active = submit(POOL_QUEUE_PER_WORKER * workers)  # the workers start on the first ones
+            with _spawn.deferred_signals():
                 strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()  # re-raises a worker's exception
-                if bar is not None:
-                    bar.update(1)
+            while active:
+                done, active = wait(active, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    results[futures[fut]] = fut.result()  # re-raises a worker's exception
+                    if bar is not None:
+                        bar.update(1)
+                active |= submit(len(done))
             return None if strobe_future is None else strobe_future.result()
         except BaseException as exc:
             pool.shutdown(wait=True, cancel_futures=True)
@@ -297,18 +280,18 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     out = check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
     workers = None if workers is None else check_int(workers, 1, "workers", 64)
-    scenes = _describe_frames(motion, idx, per_frame, width, height, floor, options)
-    width, height = scenes[0].camera.width, scenes[0].camera.height  # an explicit Camera's own size wins
+    paths, previews = plan_outputs(out, motion, idx, preview, exr, png)
+    gif_step, gif_durations = _gif_timing(motion, idx, gif_fps)
+    jobs = FrameJobs(motion, idx, per_frame, paths, width, height, floor, options, gif_step, depth=depth,
+                      segment_ids=segment_ids, overwrite=overwrite, compression=compression, preview=preview,
+                      **exr_opts)
+    width, height = jobs.width, jobs.height
     strobe = None
     if preview:
         strobe = strobe_scene(motion, strobe_frames(idx, strobe_poses, held_frames(motion, idx)), strobe_view(view),
                               width, height, floor, **options)
     t_describe = time.perf_counter()
 
-    paths, previews = plan_outputs(out, motion, idx, preview, exr, png)
-    gif_step, gif_durations = _gif_timing(motion, idx, gif_fps)
-    jobs = _make_jobs(motion, scenes, paths, gif_step, depth=depth, segment_ids=segment_ids, overwrite=overwrite,
-                      compression=compression, preview=preview, **exr_opts)
     settings = {"strobe_poses": strobe_poses, "gif_fps": gif_fps, "gif_max_frames": GIF_MAX_FRAMES} if preview else None
     with _open_job(out, motion, view, idx, jobs, previews, overwrite, settings, floor=floor, exr=exr, png=png,
                    options=options, exr_options=dict(depth=depth, segment_ids=segment_ids, compression=compression,
@@ -331,9 +314,8 @@ def _size_note(n_frames: int, width: int, height: int, depth: bool, segment_ids:
 
 def _open_job(out, motion, view, idx, jobs, previews, overwrite, settings, **identity_args) -> Job:
     """The ``job.Job`` of the frame jobs ``jobs`` (to enter), identified by ``job.identity``."""
-    cam = jobs[0].scene.camera
-    files = [_Result(j.path if j.exr else None, None, None, {}, j.png_path).files for j in jobs]
-    return Job(out, identity(motion, view, cam.width, cam.height, idx, **identity_args), idx,
+    files = [[Path(p)] * e + ([Path(g)] if g is not None else []) for p, e, g in jobs._paths]
+    return Job(out, identity(motion, view, jobs.width, jobs.height, idx, **identity_args), idx,
                frame_digits(motion.n_frames), files, previews, overwrite=overwrite, preview_settings=settings)
 
 
@@ -342,20 +324,20 @@ def _execute(jobs, job, strobe, workers, progress, label, previews, gif):
     (every frame's result, preview files written, time the frames were done, workers used). Kept frames feed
     the previews from their files. On any failure or interruption the finished frames stay; ``job.Job``
     removes temporaries and records them."""
-    n, first, cam = len(job.pending), jobs[0], jobs[0].scene.camera
-    workers = (default_workers(n, cam.width, cam.height) if workers is None else workers) if n else 1
+    n, first = len(job.pending), jobs.light(0)
+    workers = (default_workers(n, jobs.width, jobs.height) if workers is None else workers) if n else 1
     label += (f" ({len(job.kept)} kept)" if job.kept else "") + (_size_note(
-        n, cam.width, cam.height, first.depth, first.segment_ids, first.compression,
+        n, jobs.width, jobs.height, first.depth, first.segment_ids, first.compression,
         {"half": first.half, "cryptomatte": first.cryptomatte}) if first.exr else "")
     previews, strobe = (previews, strobe) if job.previews_needed else ({}, None)
     results: list[_Result | None] = [None] * len(jobs)
     for k in job.kept:
-        results[k] = _kept_result(jobs[k], bool(previews))
+        results[k] = _kept_result(jobs.light(k), bool(previews))
     todo: list[_Result | None] = [None] * n
     strobe_rgb = None
     try:
         if todo or strobe is not None:
-            strobe_rgb = _run([jobs[k] for k in job.pending], strobe, workers, todo, progress and n > 0, label)
+            strobe_rgb = _run(jobs.subset(job.pending), strobe, workers, todo, progress and n > 0, label)
     finally:
         for k, r in zip(job.pending, todo):
             results[k] = r
@@ -385,43 +367,6 @@ def _gif_timing(motion, idx: list[int], gif_fps: float | None) -> tuple[int, lis
     if len(idx) > 1 and np.any(np.diff(times) <= 0):
         times = np.arange(len(idx)) * float(np.median(np.diff(motion.times)))
     return gif_timing(times, max_frames=GIF_MAX_FRAMES, fps=gif_fps)
-
-
-def _describe_frames(motion, idx, per_frame, width, height, floor, options) -> list[FrameScene]:
-    """The FrameScene of every frame to render; ValueError unless they all have one image size."""
-    scenes = []
-    for f, (v, opts, label) in zip(idx, per_frame):
-        fs = describe(motion, f, v, width, height, floor, **{**options, **opts})
-        scenes.append(fs if label is None else dataclasses.replace(fs, view=label))
-    sizes = sorted({(fs.camera.width, fs.camera.height) for fs in scenes})
-    if len(sizes) > 1:
-        raise ValueError(f"all frames must have one image size, got {', '.join(f'{w}x{h}' for w, h in sizes)}: "
-                         f"an explicit Camera view must match width x height = {width}x{height}")
-    return scenes
-
-
-def _make_jobs(motion, scenes, paths, gif_step: int, *, depth, segment_ids, overwrite, compression,
-               preview, half=False, far_depth=None, cryptomatte=False, layout="standard", owner=None) -> list[_Job]:
-    """One job per frame: where to write it, its header attributes and which previews it feeds."""
-    import walker
-
-    width, height = scenes[0].camera.width, scenes[0].camera.height
-    version = str(getattr(walker, "__version__", "unknown"))
-    base_attrs = {"walker_version": version, "motion_frames": motion.n_frames}
-    fps = frames_per_second(motion.times, (getattr(motion, "meta", None) or {}).get("fps"))
-    base_attrs.update({} if fps is None else {"framesPerSecond": fps}, **({} if owner is None else {"owner": owner}))
-    if segment_ids:
-        base_attrs["segment_names"] = [*scenes[0].names, *(["floor"] if scenes[0].floor is not None else [])]
-    thumb_factor = min(-(-width // GIF_MAX_WIDTH), height) if preview else None
-    mid = len(scenes) // 2
-    return [_Job(fs, str(p), {**base_attrs, "frame": fs.frame, "time_s": float(fs.time_s), "view": fs.view,
-                              "comments": f"walker {version}: view {fs.view}, frame {fs.frame} of "
-                                          f"{motion.n_frames}, t = {fs.time_s:.4f} s",
-                              **camera_attributes(fs.camera)},
-                 depth, segment_ids, overwrite, thumb_factor if k % gif_step == 0 else None, compression,
-                 preview and k == mid, half, check_far_depth(far_depth), cryptomatte, layout, exr,
-                 None if png is None else str(png))
-            for k, (fs, (p, exr, png)) in enumerate(zip(scenes, paths))]
 
 
 def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, progress: bool,

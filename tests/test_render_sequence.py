@@ -662,3 +662,63 @@ def test_default_workers_fit_into_the_memory(monkeypatch):
     assert default_workers(100, 3840, 2160) == 1
     monkeypatch.setattr(_spawn, "available_memory", lambda: 8e9)
     assert default_workers(100, 3840, 2160) == 4
+
+
+def test_frames_are_described_as_they_render_not_all_up_front(tmp_path, monkeypatch):
+    """Setup is O(1) in the number of frames: when the first frame starts rendering only the first frame of
+    the 2,001 has been described (FrameJobs makes each job when it is asked for)."""
+    import walker
+    from mitsuba_scenes import frame_jobs
+
+    long_walk = walker.walk(walker.HumanModel(), 1.3, 80, samples_per_step=25)
+    calls = []
+    real = frame_jobs.describe
+    monkeypatch.setattr(frame_jobs, "describe", lambda *a, **k: (calls.append(a[1]), real(*a, **k))[1])
+
+    def first_frame(job):
+        raise RuntimeError(f"stop: {len(calls)} described")
+
+    monkeypatch.setattr(render_mod, "_render_job", first_frame)
+    with pytest.raises(RuntimeError, match=r"stop: (\d+) described") as info:
+        render_sequence(long_walk, tmp_path / "f", "45", 16, 12, workers=1, progress=False)
+    assert long_walk.n_frames == 2001 and int(info.value.args[0].split()[1]) <= 2
+
+
+def test_the_pool_queue_stays_short(motion, tmp_path, monkeypatch):
+    """The pool is fed as frames finish: never more than POOL_QUEUE_PER_WORKER jobs a worker in flight, so the
+    scenes of a long job are never all in memory (checked with a stand-in executor that runs each job at once)."""
+    from concurrent.futures import Future
+
+    in_flight, peak = set(), []
+
+    class Executor:
+        def __init__(self, max_workers, **kw):
+            self.workers = max_workers
+
+        def submit(self, fn, *args):
+            fut = Future()
+            fut.set_result(render_mod._Result(None, None, None, {}) if fn is render_mod._render_job else None)
+            in_flight.add(fut)
+            peak.append(len(in_flight))
+            return fut
+
+        def shutdown(self, **kw):
+            pass
+
+    real_wait = render_mod.wait
+
+    def wait(fs, **kw):
+        done, rest = real_wait(fs, **kw)
+        in_flight.difference_update(done)
+        return done, rest
+
+    monkeypatch.setattr(render_mod, "ProcessPoolExecutor", Executor)
+    monkeypatch.setattr(render_mod, "wait", wait)
+    monkeypatch.setattr(render_mod._spawn, "capped_workers", lambda n, *a: n)
+    jobs = render_mod.FrameJobs(motion, list(range(20)), [("45", {}, None)] * 20,
+                                [(tmp_path / f"{k}.exr", True, None) for k in range(20)], 16, 12, True, {}, 1,
+                                depth=False, segment_ids=False, overwrite=False, compression="zip", preview=False)
+    results = [None] * 20
+    render_mod._run_pool(jobs, None, 2, results, None)
+    assert len(peak) == 20 and all(r is not None for r in results)
+    assert max(peak) == 2 * render_mod.POOL_QUEUE_PER_WORKER

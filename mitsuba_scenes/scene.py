@@ -20,6 +20,7 @@ from typing import Mapping
 import numpy as np
 
 from walker.motion import Motion
+from walker.path import MAX_COORDINATE_M
 from walker.validation import check_int, check_range, check_shape, check_vector3
 
 from . import cameras
@@ -187,6 +188,15 @@ def _colors_for(names: tuple[str, ...], overrides) -> np.ndarray:
                      for n in names])
 
 
+def _check_near(motion, frame: int) -> None:
+    """ValueError naming the frame if its figure lies beyond ``walker.path.MAX_COORDINATE_M`` of the origin
+    (where neither the planner's float64 nor the renderer's float32 holds a figure together)."""
+    reach = float(np.abs(motion.centers[frame]).max())
+    if not reach <= MAX_COORDINATE_M:
+        raise ValueError(f"motion frame {frame} lies {reach:.3g} m from the origin; positions must be within "
+                         f"{MAX_COORDINATE_M:g} m (walker.path.MAX_COORDINATE_M)")
+
+
 def describe(motion, frame: int, view="45", width: int = 640, height: int = 480, floor: bool = True,
              **options) -> FrameScene:
     """Describe frame ``frame`` of ``motion`` as a :class:`FrameScene`.
@@ -218,6 +228,7 @@ def describe(motion, frame: int, view="45", width: int = 640, height: int = 480,
     if unknown:
         raise ValueError(f"unknown option(s) {unknown}; allowed options: {', '.join(OPTIONS)}")
     frame = check_int(frame, 0, "frame", motion.n_frames - 1)
+    _check_near(motion, frame)
     width = check_int(width, 1, "width", MAX_IMAGE_SIDE)
     height = check_int(height, 1, "height", MAX_IMAGE_SIDE)
     cam_opts = {k: options[k] for k in cameras.CAMERA_OPTIONS if k in options}

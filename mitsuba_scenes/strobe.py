@@ -8,6 +8,7 @@ from typing import Sequence
 
 import numpy as np
 
+from walker.motion import Motion
 from walker.validation import check_int
 
 from .scene import FrameScene, describe
@@ -23,6 +24,10 @@ def strobe_scene(motion, frames: Sequence[int], view="45", width: int = 640, hei
     A named view is forced to ``track=False`` so the camera frames the whole walk. Segment names become
     ``"<name>@<frame>"``; the light and floor are those of the first frame.
     """
+    if not isinstance(motion, Motion):
+        raise ValueError(f"motion must be a walker.Motion, got {type(motion).__name__}")
+    if isinstance(frames, (str, bytes, dict, set)) or not hasattr(frames, "__iter__"):
+        raise ValueError(f"frames must be a sequence of frame indices, got {type(frames).__name__}")
     frames = [check_int(f, 0, "frames", motion.n_frames - 1) for f in frames]
     if not frames:
         raise ValueError("frames must hold at least one frame index, got none")

@@ -27,6 +27,7 @@ the paper's Figures 11 and 12. Angles in degrees, distances in metres, {W} z up.
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -196,6 +197,8 @@ class Sweep:
     name: str = "sweep"
 
     def __post_init__(self):
+        if isinstance(self.shots, (str, bytes)) or not hasattr(self.shots, "__iter__"):
+            raise ValueError(f"shots must be a sequence of ViewShot / OrbitShot, got {type(self.shots).__name__}")
         shots = tuple(self.shots)
         if not shots:
             raise ValueError("shots must hold at least one shot, got none")
@@ -305,6 +308,9 @@ def load_sweep(source) -> Sweep:
     """
     if isinstance(source, str) and source in BUILTIN_SWEEPS:
         return builtin_sweep(source)
+    if not isinstance(source, (str, os.PathLike)):
+        raise ValueError(f"source must be a built-in sweep name ({', '.join(BUILTIN_SWEEPS)}) or the path of a TOML "
+                         f"file, got {type(source).__name__}")
     path = Path(source)
     if not path.is_file():
         raise FileNotFoundError(f"no sweep file at {str(path)!r} (built-in sweeps: {', '.join(BUILTIN_SWEEPS)})")

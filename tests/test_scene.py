@@ -223,3 +223,31 @@ def test_walk_framing_cache_follows_the_motion(walk):
     del moved
     gc.collect()
     assert ref() is None  # the cache did not keep the motion alive
+
+
+def test_a_figure_beyond_the_coordinate_bound_is_refused_naming_the_frame():
+    """A Motion moved to 1e20 m used to fail deep in the camera code ("up must be non-zero ...")."""
+    import dataclasses
+
+    import walker
+    from mitsuba_scenes.scene import describe
+
+    m = walker.walk(walker.HumanModel(), 1.3, 1, 4)
+    far = dataclasses.replace(m, centers=m.centers + np.array([1e20, 0.0, 0.0]))
+    with pytest.raises(ValueError, match=r"motion frame 2 lies 1e\+20 m from the origin; positions must be within "
+                                         r"1e\+07 m"):
+        describe(far, 2)
+    near = dataclasses.replace(m, centers=m.centers + np.array([9e6, 0.0, 0.0]))
+    assert describe(near, 2).frame == 2  # 9e6 m: still inside
+
+
+def test_strobe_scene_refuses_what_is_not_a_motion_or_frames():
+    import walker
+    from mitsuba_scenes.strobe import strobe_scene
+
+    m = walker.walk(walker.HumanModel(), 1.3, 1, 4)
+    with pytest.raises(ValueError, match="motion must be a walker.Motion, got NoneType"):
+        strobe_scene(None, [0])
+    for bad in (3, {0: 1}, "01"):
+        with pytest.raises(ValueError, match="frames must be a sequence of frame indices"):
+            strobe_scene(m, bad)

@@ -190,3 +190,19 @@ def test_python_shot_validation():
         Sweep((ViewShot("45", frames=1), "side"))
     with pytest.raises(ValueError, match="shots must hold at least one shot"):
         Sweep(())
+
+
+@pytest.mark.parametrize("bad", [None, 3, ["45"]])
+def test_load_sweep_refuses_what_is_not_a_name_or_path(bad):
+    from mitsuba_scenes.sweeps import load_sweep
+
+    with pytest.raises(ValueError, match="source must be a built-in sweep name .* or the path of a TOML file"):
+        load_sweep(bad)
+
+
+@pytest.mark.parametrize("bad", [None, 3, "45"])
+def test_sweep_refuses_shots_that_are_not_a_sequence(bad):
+    from mitsuba_scenes.sweeps import Sweep
+
+    with pytest.raises(ValueError, match="shots must be a sequence of ViewShot / OrbitShot"):
+        Sweep(bad)

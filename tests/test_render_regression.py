@@ -483,9 +483,8 @@ def test_coordinates_beyond_the_bound_are_refused(mitsuba_variant, walk):
             figure_dict(moved)
         with pytest.raises(ValueError, match=rf"frame {frame}: centers"):
             render_frame(moved)
-    far = describe(_moved(walk, 3e7), frame, "side", 16, 12)  # describe places the camera; Mitsuba refuses
-    with pytest.raises(ValueError, match=rf"frame {frame}: centers .* got 3\d+\.\d+ m"):
-        scene_dict_from(far)
+    with pytest.raises(ValueError, match=rf"motion frame {frame} lies 3e\+07 m from the origin"):
+        describe(_moved(walk, 3e7), frame, "side", 16, 12)  # refused before a camera is placed
     scene.centers[2, 1] = np.nan  # FrameScene checks at construction; its arrays can still be written
     with pytest.raises(ValueError, match=rf"frame {frame}: centers .* got nan m"):
         scene_dict_from(scene)

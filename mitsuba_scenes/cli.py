@@ -283,8 +283,9 @@ def _check_out(out: Path) -> None:
     """Fail early (before computing the walk) on an output folder that cannot be used."""
     import os
 
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"--out {str(out)!r} exists and is not a folder")
+    if os.path.lexists(out) and not out.is_dir():
+        raise NotADirectoryError(f"--out {str(out)!r} exists and is not a folder"
+                                 + (" (a link to nothing)" if out.is_symlink() and not out.exists() else ""))
     probe = out
     while not probe.exists():
         probe = probe.parent
@@ -323,7 +324,10 @@ def _cmd_plot(args) -> int:
     draw = plot_clinical if args.clinical else plot_joint_profiles
     try:
         with _os_errors("--out", out):
-            draw(motion, out, overwrite=args.overwrite)
+            try:
+                draw(motion, out, overwrite=args.overwrite)
+            except ValueError as exc:  # the file's name: say which flag gave it
+                raise ValueError(f"--out: {exc}" if str(exc).startswith("path ") else str(exc)) from None
     except ImportError as exc:
         raise ImportError(f"walker plot needs matplotlib: pip install \"walker[plot]\" ({exc})") from None
     if not args.quiet:
@@ -350,9 +354,16 @@ def _cmd_export(args) -> int:
     args.camera = "45" if args.camera is None else args.camera
     if args.camera not in (*_VIEWS, "none"):
         raise ValueError(f"--camera must be one of {', '.join(_VIEWS)}, none; got {args.camera!r}")
+    import os
+
+    seen = {}
     for flag, value in targets:
         if not value.strip():
             raise ValueError(f"{flag} must name a file, got an empty string")
+        key = os.path.abspath(value)
+        if key in seen:
+            raise ValueError(f"{seen[key]} and {flag} name the same file {value!r}: give each output its own file")
+        seen[key] = flag
         _check_new_file(Path(value), args.overwrite, flag)
     if args.usd is not None:
         from walker.usd import FORMATS

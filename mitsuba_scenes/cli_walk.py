@@ -130,7 +130,7 @@ def make_motion(args, min_frames: int = 1):
         try:
             return walker.walk(model, speed, n_steps, path=path, start=start, stop=stop, **sampling)
         except ValueError as exc:
-            flags = "--speeds" if str(exc).startswith("path speeds") else "--speed/--steps/--fps"
+            flags = "--speeds" if str(exc).startswith("path speeds") else "--speed/--steps/--samples-per-step/--fps"
             raise ValueError(f"{flags}: {exc}") from None
 
     motion = one(steps)

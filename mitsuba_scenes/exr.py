@@ -50,10 +50,11 @@ from walker.files import check_target, write_atomic
 from walker.validation import check_int, check_range
 
 from . import cryptomatte as crypto
+from ._exr_attributes import _RESERVED, check_attributes
 from ._exr_input import checked_path, decode_exr
 
 __all__ = ["EXRImage", "COMPRESSIONS", "LAYOUTS", "write_exr", "read_exr", "camera_attributes",
-           "check_compression", "check_layout", "check_far_depth", "world_to_camera", "world_to_ndc",
+           "check_compression", "check_layout", "check_far_depth", "check_attributes", "world_to_camera", "world_to_ndc",
            "frames_per_second", "expected_frame_bytes"]
 
 #: EXR compressions accepted by ``write_exr`` (lossless ones only). ZIP is the default and readable
@@ -67,10 +68,6 @@ LAYOUTS: Mapping[str, Mapping[str, str]] = MappingProxyType({
     "blender": MappingProxyType({"color": "ViewLayer.Combined.", "depth": "ViewLayer.Depth.Z",
                                  "ids": "ViewLayer.IndexOB.X", "cryptomatte": f"ViewLayer.{crypto.TYPE_NAME}"}),
 })
-
-#: Attribute names written by ``write_exr`` and never overridden by ``attributes``.
-_RESERVED = ("channels", "compression", "dataWindow", "displayWindow", "lineOrder", "pixelAspectRatio",
-             "screenWindowCenter", "screenWindowWidth", "type")
 
 #: The sensor's far clip distance (``mitsuba.scene_dict_from``), metres: the z row of ``world_to_ndc``.
 _FAR_CLIP_M = 1e5
@@ -196,7 +193,18 @@ def _compression_flag(OpenEXR, compression: str):
 
 
 def _contiguous(arr, dtype, shape_tail: tuple[int, ...], name: str, hw: tuple[int, int] | None):
-    a = np.asarray(arr)
+    try:
+        a = np.asarray(arr)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise ValueError(f"{name} must be an array of numbers, got {type(arr).__name__}") from exc
+    if not np.issubdtype(dtype, np.integer):
+        if a.dtype.kind == "c" or (a.dtype.kind == "O" and any(isinstance(v, complex) for v in a.flat)):
+            raise ValueError(f"{name} must be real (not complex), got dtype {a.dtype}")
+        if a.dtype.kind not in "biuf":
+            try:
+                a = a.astype(np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must hold numbers, got dtype {a.dtype}") from None
     if a.ndim != 2 + len(shape_tail) or a.shape[2:] != shape_tail:
         want = "(H, W" + "".join(f", {t}" for t in shape_tail) + ")" + (" or (H, W, 4)" if name == "rgb" else "")
         raise ValueError(f"{name} must have shape {want}, got {a.shape}")
@@ -239,7 +247,11 @@ def _channels(rgb, alpha, depth, segment_id, cryptomatte, *, half: bool, far_dep
             raise ValueError("cryptomatte must be a tuple (ids, names): ids (H, W) with 0 = nothing and "
                              f"k = names[k - 1], got {type(cryptomatte).__name__}")
         ids = _contiguous(cryptomatte[0], np.int64, (), "cryptomatte ids", hw)
-        layers, attrs = crypto.encode(ids, cryptomatte[1], type_name=names["cryptomatte"])
+        obj = cryptomatte[1]
+        if not isinstance(obj, (list, tuple, np.ndarray)) or not all(isinstance(n, str) for n in obj):
+            raise ValueError("cryptomatte names must be a sequence (list or tuple) of str, one per object id, "
+                             f"not a single string; got {obj!r:.80}")
+        layers, attrs = crypto.encode(ids, list(obj), type_name=names["cryptomatte"])
         channels.update(layers)
     return channels, attrs
 
@@ -262,8 +274,9 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
     segment_id : optional (H, W) non-negative integer ids: uint32 channel ``IndexOB.X``.
     cryptomatte : optional ``(ids, names)``: ids (H, W) integers, 0 = nothing, k = ``names[k - 1]``; writes
         the float32 layer ``CryptoObject00`` and its ``cryptomatte/<key>/...`` header (``cryptomatte.encode``).
-    attributes : extra header attributes (int, float, str, float64 3-vectors, float32 (4, 4) matrices = M44f,
-        fractions.Fraction = Rational...); structural names such as 'channels' or 'compression' are refused.
+    attributes : extra header attributes, as ``check_attributes`` accepts (int32, float, str, list of str,
+        float 2-/3-vectors, (3, 3) / (4, 4) matrices, fractions.Fraction = Rational...); structural names such
+        as 'channels' or 'compression' are refused.
     overwrite : replace an existing file; otherwise FileExistsError.
     compression : one of ``COMPRESSIONS`` (lossless), default "zip".
     half : store R, G, B, A as half floats (11 significant bits, finite up to 65504, inf beyond; a 640x480
@@ -289,6 +302,9 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
     if not isinstance(half, (bool, np.bool_)):
         raise ValueError(f"half must be True or False, got {half!r}")
     far_depth = check_far_depth(far_depth)
+    if far_depth is not None and depth is None:
+        raise ValueError("far_depth sets the background of depth: pass depth too (or far_depth=None)")
+    extra = check_attributes(attributes)
     path = check_target(path, overwrite)
     try:
         str(path).encode("utf-8")
@@ -298,11 +314,7 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
     channels, crypto_attrs = _channels(rgb, alpha, depth, segment_id, cryptomatte, half=bool(half),
                                        far_depth=far_depth, layout=layout)
     header = {"compression": _compression_flag(OpenEXR, compression), "type": OpenEXR.scanlineimage}
-    for key, value in {**(attributes or {}), **crypto_attrs}.items():
-        if key in _RESERVED:
-            raise ValueError(f"attributes must not set the structural EXR attribute {key!r} "
-                             f"(reserved: {', '.join(_RESERVED)})")
-        header[key] = np.ascontiguousarray(value) if isinstance(value, np.ndarray) else value
+    header.update({**extra, **crypto_attrs})
     threads = OpenEXR.global_thread_count()  # use the OpenEXR pool if the caller enabled it
     return write_atomic(path, lambda tmp: _write_file(OpenEXR.File(header, channels, num_threads=threads), tmp, path),
                         overwrite=overwrite, to_path=True)

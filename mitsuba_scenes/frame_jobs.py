@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from walker.path import MAX_COORDINATE_M
+
 from .cameras import Camera
 from .exr import camera_attributes, check_far_depth, frames_per_second
 from .scene import FrameScene, describe
@@ -71,6 +73,13 @@ class FrameJobs(Sequence):
         self._motion, self._idx, self._per_frame, self._paths = motion, idx, per_frame, paths
         self._size, self._floor, self._options = (width, height), floor, options
         check_sizes(per_frame, width, height)
+        reach = np.abs(np.asarray(motion.centers)[idx]).max(axis=(1, 2))  # every frame's, before any renders
+        if np.any(~(reach <= MAX_COORDINATE_M)):
+            k = int(np.argmax(~(reach <= MAX_COORDINATE_M)))
+            raise ValueError(f"motion frame {idx[k]} lies {reach[k]:.3g} m from the origin; positions must be "
+                             f"within {MAX_COORDINATE_M:g} m (walker.path.MAX_COORDINATE_M)")
+        for k in _shot_ends(per_frame):  # each shot's options checked now, not when its frames come up
+            self._scene(k)
         first = self._scene(0)
         self.width, self.height = first.camera.width, first.camera.height  # an explicit Camera's own size wins
         self._version = str(getattr(walker, "__version__", "unknown"))
@@ -123,6 +132,18 @@ class _Subset(Sequence):
 
     def __getitem__(self, i):
         return [self[j] for j in range(*i.indices(len(self)))] if isinstance(i, slice) else self._jobs[self._ks[i]]
+
+
+def _shot_ends(per_frame) -> list[int]:
+    """The first and last index of each run of frames with one view, label and options (a sweep's shots;
+    an orbit's azimuth changes every frame, its other options do not)."""
+    ends, key0 = [], None
+    for k, (v, opts, label) in enumerate(per_frame):
+        key = (repr(v), label, tuple(sorted((name, repr(x)) for name, x in opts.items() if name != "azimuth_deg")))
+        if key != key0:
+            ends += [k - 1, k] if k else [k]
+            key0 = key
+    return sorted({k for k in ends + [len(per_frame) - 1] if k >= 0})
 
 
 def check_sizes(per_frame, width: int, height: int) -> None:

@@ -14,8 +14,8 @@ manifest of a few KB.
   mix, not even after an interruption. Files no manifest lists are never removed: existing files at this
   job's names are replaced only with ``overwrite``, and other frame files (of no job, e.g. written by an earlier
   version) make the job refuse, since the folder would then hold two sequences.
-- ``walker_job.lock`` (pid and host of its owner, created exclusively) makes a second render into the folder
-  fail at once; the lock of a process that is gone (same host) is taken over.
+- ``walker_job.lock`` (held with ``flock``; the pid and host of its owner inside) makes a second render into the
+  folder fail at once; the kernel frees the lock of a process that ended in any way, so it is taken over.
 - Leftover temporaries of the job's files (``.<name>.<8 hex>.tmp`` of a killed run) are removed; an
   interrupted or failed job keeps its finished frames and removes only its temporaries.
 """
@@ -27,6 +27,7 @@ import hashlib
 import json
 import os
 import socket
+import stat
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -151,46 +152,46 @@ def _lock_holder(path: Path) -> tuple[str, dict | None]:
         return "", None
 
 
-def _is_gone(holder: dict) -> bool:
-    """The lock's process has exited: same host, and no process has its pid."""
-    if os.name == "nt" or holder.get("host") != socket.gethostname() or holder["pid"] == os.getpid():
-        return False  # os.kill(pid, 0) would end a Windows process; another host's processes are not seen
-    try:
-        os.kill(holder["pid"], 0)
-    except ProcessLookupError:
-        return True
-    except OSError:  # PermissionError: it runs, as another user
-        return False
-    return False
+def _lock(out: Path) -> tuple[Path, int]:
+    """Hold ``out / LOCK_NAME`` locked (``flock``, exclusive): (its path, the open descriptor). The kernel drops
+    the lock when its process ends, however it ends, so a killed render's lock is free again, also in a
+    container where pids repeat; the file's pid and host only name the owner in the message.
+    FolderLockedError if a live process holds it; ValueError if the name is not a regular file."""
+    import fcntl
 
-
-def _lock(out: Path) -> Path:
-    """Create ``out / LOCK_NAME`` exclusively, holding this process's pid and host; take over the lock of a
-    process that is gone; FolderLockedError if a live one holds it."""
     path = out / LOCK_NAME
-    for _ in range(3):
+    for _ in range(10):
+        if os.path.lexists(path) and not stat.S_ISREG(os.lstat(path).st_mode):
+            raise ValueError(f"{str(path)!r} exists and is not a regular file (a FIFO, device or link): remove it")
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
         try:
-            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            text, holder = _lock_holder(path)
-            if holder is not None and _is_gone(holder):
-                if _lock_holder(path)[0] == text:  # still the stale lock, not a new owner's
-                    path.unlink(missing_ok=True)
-                continue
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            holder = _lock_holder(path)[1]
             who = "an unknown process" if holder is None else f"pid {holder['pid']} on {holder.get('host')}"
             raise FolderLockedError(f"folder {str(out)!r} is being rendered by another walker render ({who}; "
-                                    f"lock file {LOCK_NAME}); wait for it, or use another out_dir (CLI: --out); remove "
-                                    "the lock file only if no such render runs") from None
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump({"pid": os.getpid(), "host": socket.gethostname()}, f)
-        return path
-    raise FolderLockedError(f"folder {str(out)!r}: could not take over the stale lock file {LOCK_NAME}")
+                                    f"lock file {LOCK_NAME}); wait for it, or use another out_dir (CLI: --out)") from None
+        try:
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino  # not a file its last owner unlinked meanwhile
+        except FileNotFoundError:
+            same = False
+        if not same:
+            os.close(fd)
+            continue
+        os.ftruncate(fd, 0)
+        os.write(fd, json.dumps({"pid": os.getpid(), "host": socket.gethostname()}).encode("utf-8"))
+        return path, fd
+    raise FolderLockedError(f"folder {str(out)!r}: could not lock {LOCK_NAME} (it keeps being replaced)")
 
 
-def _unlock(path: Path) -> None:
-    holder = _lock_holder(path)[1]
-    if holder is not None and holder["pid"] == os.getpid():
+def _unlock(lock: tuple[Path, int]) -> None:
+    """Remove the lock file, then release the lock (a waiting render finds the name free or relocks it)."""
+    path, fd = lock
+    try:
         path.unlink(missing_ok=True)
+    finally:
+        os.close(fd)
 
 
 # --- the manifest -----------------------------------------------------------------------------------------------
@@ -211,6 +212,8 @@ def _read_manifest(path: Path, overwrite: bool) -> dict | None:
     """The manifest at ``path``; None if there is none, or it is unreadable and ``overwrite`` (it is then
     replaced); FileExistsError if it is unreadable otherwise."""
     try:
+        if os.path.lexists(path) and not stat.S_ISREG(os.lstat(path).st_mode):
+            raise ValueError("it is not a regular file")  # a FIFO would block the read
         data = json.loads(path.read_text(encoding="utf-8"))
         if data.get("format") != _FORMAT:
             raise ValueError(f"format {data.get('format')!r}, not {_FORMAT!r}")
@@ -276,7 +279,7 @@ class Job:
         self.kept_previews: list[Path] = []
         self._owned_previews: list[str] = []
         self._whose: set[str] = set()
-        self._lock_path: Path | None = None
+        self._lock_path: tuple[Path, int] | None = None
         self._writes = False
 
     @property

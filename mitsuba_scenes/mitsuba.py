@@ -28,7 +28,7 @@ import contextlib
 import numpy as np
 
 from walker.path import MAX_COORDINATE_M
-from walker.validation import check_vector3
+from walker.validation import check_bool, check_vector3
 
 from .scene import FrameScene
 
@@ -101,6 +101,8 @@ def _checked_eye(scene: FrameScene) -> np.ndarray:
     (ellipsoid centres, eye, target, light, floor centre) is finite and within ``MAX_COORDINATE_M`` of the
     {W} origin; else ValueError naming the frame (beyond it float64 planning is unreliable; Mitsuba would
     render a wrong or black image without an error)."""
+    if not isinstance(scene, FrameScene):
+        raise ValueError(f"scene must be a FrameScene (mitsuba_scenes.scene.describe(...)), got {type(scene).__name__}")
     positions = {"centers": scene.centers, "camera eye": scene.camera.eye, "camera target": scene.camera.target,
                  "light_position": scene.light_position}
     if scene.floor is not None:
@@ -165,8 +167,12 @@ def scene_dict_from(scene: FrameScene, *, integrator: dict | None = None, alpha:
         naming the frame, if a position of ``scene`` is not finite or beyond ``walker.path.MAX_COORDINATE_M``.
     """
     import mitsuba as mi
-    cam = scene.camera
+
+    check_bool(alpha, "alpha")
+    if integrator is not None and not isinstance(integrator, dict):
+        raise ValueError(f"integrator must be a Mitsuba integrator dict or None, got {type(integrator).__name__}")
     origin = _checked_eye(scene)  # the dict's origin: float32 in Mitsuba holds only the scene around the eye
+    cam = scene.camera
     d = {"type": "scene",
          "integrator": dict(DIRECT) if integrator is None else integrator,
          "sensor": {"type": "perspective", "fov": float(cam.fov_deg), "fov_axis": "x",
@@ -191,16 +197,18 @@ def scene_dict_from(scene: FrameScene, *, integrator: dict | None = None, alpha:
     return d
 
 
-def figure_shapes(motion, frame: int, **options) -> dict:
-    """Only the figure's shapes of ``motion`` at ``frame`` (see :func:`figure_dict`); ``options`` may hold
-    ``colors`` (mapping segment name -> linear RGB)."""
+def figure_shapes(motion, frame: int, *, origin=None, **options) -> dict:
+    """Only the figure's shapes of ``motion`` at ``frame``, for a scene of your own (see :func:`figure_dict`):
+    positions in {W} (``origin`` None), as your scene's shapes are; to merge them into a dict from
+    :func:`scene_dict` / :func:`scene_dict_from`, whose origin is that scene's camera eye, pass
+    ``origin=scene.camera.eye``. ``options`` may hold ``colors`` (mapping segment name -> linear RGB)."""
     from .scene import describe
 
     allowed = {"colors"}
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise ValueError(f"unknown option(s) {unknown} for figure_shapes; allowed: colors")
-    return figure_dict(describe(motion, frame, width=16, height=16, floor=False, **options))
+    return figure_dict(describe(motion, frame, width=16, height=16, floor=False, **options), origin=origin)
 
 
 @variant_scope()

@@ -88,18 +88,25 @@ def check_arguments(motion, timings, **flags) -> None:
 
 
 def check_numbers(width, height, strobe_poses, gif_fps, compression, *, half=False, far_depth=None,
-                  layout="standard", cryptomatte=False, owner=None):
+                  layout="standard", cryptomatte=False, owner=None, depth=True, exr=True):
     """(width, height, strobe poses, GIF fps or None) of :func:`render_sequence`, checked with its EXR
-    options."""
+    options; an option that would be ignored (``far_depth`` without ``depth``, EXR options with ``exr=False``)
+    is refused, as on the command line."""
     check_compression(compression)
     check_layout(layout)
     check_far_depth(far_depth)
     check_flags(half=half, cryptomatte=cryptomatte)
-    if owner is not None and not isinstance(owner, str):
-        raise ValueError(f"owner must be a string or None, got {owner!r}")
+    if owner is not None and (not isinstance(owner, str) or not owner.strip()):
+        raise ValueError(f"owner must be a non-empty string or None, got {owner!r}")
+    if far_depth is not None and not depth:
+        raise ValueError("far_depth sets the depth channel's background: it needs depth=True")
+    ignored = [k for k, on in (("compression", compression != "zip"), ("layout", layout != "standard"),
+                               ("owner", owner is not None), ("far_depth", far_depth is not None)) if on]
+    if not exr and ignored:
+        raise ValueError(f"{', '.join(ignored)} apply to EXR frames: leave them at their defaults with exr=False")
     return (check_int(width, 1, "width", 16384), check_int(height, 1, "height", 16384),
             check_int(strobe_poses, 1, "strobe_poses"),
-            None if gif_fps is None else check_range(gif_fps, 0.0, 100.0, "gif_fps", lo_open=True))
+            None if gif_fps is None else check_range(gif_fps, 0.0, 50.0, "gif_fps", lo_open=True))
 
 
 def check_flags(**flags) -> None:

@@ -24,6 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from walker.path import MAX_COORDINATE_M
+from walker.validation import check_bool
+
 from .scene import FrameScene
 
 __all__ = ["ReferenceImage", "render", "hits", "BACKGROUND_ID"]
@@ -204,9 +207,21 @@ def _primary(scene: FrameScene):
     return d, best_t, best_id, shapes, boxes
 
 
+def _check_scene(scene) -> None:
+    """ValueError unless ``scene`` is a FrameScene within ``walker.path.MAX_COORDINATE_M`` of the origin (far
+    beyond it float64 itself cannot place a pixel's ray on a figure)."""
+    if not isinstance(scene, FrameScene):
+        raise ValueError(f"scene must be a FrameScene (mitsuba_scenes.scene.describe(...)), got {type(scene).__name__}")
+    reach = max(float(np.abs(scene.centers).max()), float(np.abs(scene.camera.eye).max()))
+    if not reach <= MAX_COORDINATE_M:
+        raise ValueError(f"scene of frame {scene.frame} lies {reach:.3g} m from the origin; positions must be "
+                         f"within {MAX_COORDINATE_M:g} m (walker.path.MAX_COORDINATE_M)")
+
+
 def hits(scene: FrameScene) -> tuple[np.ndarray, np.ndarray]:
     """Primary hits only, no shading: depth (H, W) float64 metres from the eye (inf: miss) and segment id
     (H, W) int32, equal to ``render(scene).depth`` and ``.segment_id``."""
+    _check_scene(scene)
     _, t, ids, _, _ = _primary(scene)
     shape = (scene.camera.height, scene.camera.width)
     return t.reshape(shape), ids.reshape(shape)
@@ -218,6 +233,8 @@ def render(scene: FrameScene, *, shadows: bool = True) -> ReferenceImage:
     ``shadows=False`` skips the shadow rays (with the light at the eye they only matter at grazing
     silhouettes); :func:`hits` is cheaper still when only depth and ids are needed.
     """
+    _check_scene(scene)
+    check_bool(shadows, "shadows")
     cam = scene.camera
     H, W = cam.height, cam.width
     o = cam.eye

@@ -276,7 +276,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     view = load_sweep(view) if isinstance(view, Path) else view
     exr_opts = dict(half=half, far_depth=far_depth, cryptomatte=cryptomatte, layout=layout, owner=owner)
     width, height, strobe_poses, gif_fps = _check_numbers(width, height, strobe_poses, gif_fps, compression,
-                                                          **exr_opts)
+                                                          depth=depth, exr=exr, **exr_opts)
     out = check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
     workers = None if workers is None else check_int(workers, 1, "workers", 64)

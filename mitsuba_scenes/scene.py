@@ -53,6 +53,8 @@ _FALLBACK_COLOR = (0.5, 0.5, 0.5)
 
 def _rgb(x, name: str, *, lo: float = 0.0, hi: float = 1.0) -> np.ndarray:
     """An RGB triple (a scalar means grey) as float64 (3,) with values in [lo, hi]."""
+    if isinstance(x, (bool, np.bool_, str, bytes)):
+        raise ValueError(f"{name} must be an RGB triple (or a scalar) with values in [{lo:g}, {hi:g}], got {x!r}")
     try:
         arr = np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)).copy()
     except (TypeError, ValueError):
@@ -126,18 +128,26 @@ class FrameScene:
             if arr.shape != trailing:
                 raise ValueError(f"{field} must have shape {trailing}, got {arr.shape}")
             set_(self, field, np.array(arr, dtype=np.float64))
+        if not (np.all(np.isfinite(self.centers)) and np.all(np.isfinite(self.rotations))
+                and np.all(np.isfinite(self.semi_axes))):
+            raise ValueError("centers, rotations and semi_axes must be finite")
         if np.any(self.semi_axes <= 0.0):
             raise ValueError("semi_axes must be > 0 metres")
+        R = self.rotations
+        if (np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)).max() > 1e-6
+                or np.any(np.linalg.det(R) < 0.0)):
+            raise ValueError("rotations must be proper rotations (orthonormal, det +1; scale goes in semi_axes)")
         if np.any(self.colors < 0.0) or np.any(self.colors > 1.0):
             raise ValueError("colors must be linear RGB albedos in [0, 1]")
         if not isinstance(self.camera, Camera):
             raise ValueError(f"camera must be a Camera, got {type(self.camera).__name__}")
         set_(self, "light_position", check_vector3(self.light_position, "light_position"))
-        set_(self, "light_intensity", _rgb(self.light_intensity, "light_intensity", hi=np.inf))
+        set_(self, "light_intensity", _rgb(self.light_intensity, "light_intensity", hi=1e12))
         if self.floor is not None and not isinstance(self.floor, Floor):
             raise ValueError(f"floor must be a Floor or None, got {type(self.floor).__name__}")
         set_(self, "frame", check_int(self.frame, 0, "frame"))
-        set_(self, "time_s", float(self.time_s))
+        set_(self, "time_s", check_range(self.time_s, -np.inf, np.inf, "time_s", unit="s", lo_open=True,
+                                         hi_open=True))
         set_(self, "view", str(self.view))
 
     @property

@@ -423,3 +423,34 @@ def test_a_walk_at_a_frame_rate_exports_that_frame_time(fps, line):
     text = bvh_text(m)
     assert line in text.splitlines()
     assert float(line.split(":")[1]) == pytest.approx(1.0 / fps, abs=5e-10)  # exact to the 9 decimals written
+
+
+@pytest.fixture(scope="module")
+def short_walk():
+    from walker import HumanModel, walk
+
+    return walk(HumanModel(1.75), 1.3, 1, samples_per_step=10)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    *[({"motion": m}, "motion must be a walker.Motion") for m in (None, "walk.npz", {}, 5, [0])],
+    *[({"frame_time_s": t}, r"frame_time_s must be (in \(0, 3600\] s|a)") for t in
+      (1e300, 3601.0, 0.0, -1.0, float("nan"), float("inf"), "x", True)],
+    *[({"unit": u}, "unit must be one of") for u in ([], {}, "km", None)],
+    *[({"up": u}, "up must be one of") for u in ([], {}, "x", None)],
+    *[({"parents": p}, "parents") for p in ("abc", 5, [1.5] * 16, [True] * 16, [None] * 16)],
+], ids=repr)
+@pytest.mark.parametrize("write", [False, True])
+def test_hostile_inputs_are_refused_naming_the_parameter(short_walk, tmp_path, kwargs, name, write):
+    """Hostile inputs: a ValueError naming the parameter, before anything is written."""
+    from walker.bvh import write_bvh
+
+    kwargs = dict(kwargs)
+    motion = kwargs.pop("motion", short_walk)
+    target = tmp_path / "a.bvh"
+    with pytest.raises(ValueError, match=name):
+        if write:
+            write_bvh(motion, target, **kwargs)
+        else:
+            bvh_text(motion, **kwargs)
+    assert not target.exists()

@@ -545,3 +545,19 @@ def test_four_steps_then_two_with_overwrite_leaves_only_the_new_walk(tmp_path, c
     names = sorted(p.name for p in out.iterdir() if p.name != "walker_job.json")
     assert names == sorted([*(f"frame_{k:04d}.exr" for k in range(7)), "preview.png", "sequence.gif", "strobe.png"])
     assert "wrote 7 EXR frame(s)" in stdout and f"{len(names)} file(s)" in stdout and "kept" not in stdout
+
+
+def test_export_refuses_one_file_for_two_outputs(tmp_path, capsys):
+    same = tmp_path / "x.txt"
+    assert main(["export", "--bvh", str(same), "--csv", str(same), "--steps", "1"]) == 2
+    _one_error_line(capsys, "--bvh and --csv name the same file")
+    assert not same.exists()
+
+
+def test_plot_names_the_flag_for_a_bad_suffix_and_out_refuses_a_dangling_link(tmp_path, capsys):
+    assert main(["plot", "--out", str(tmp_path / "p.xyz"), "--steps", "2"]) == 2
+    _one_error_line(capsys, "--out: path must end in a format matplotlib writes")
+    link = tmp_path / "gone"
+    link.symlink_to(tmp_path / "nowhere")
+    assert main(["render", *TINY, "--out", str(link)]) == 2
+    _one_error_line(capsys, "exists and is not a folder (a link to nothing)")

@@ -184,3 +184,52 @@ def test_events_of_a_walk_from_and_into_standing():
     last = "right" if strikes[-1] in ev.heel_strikes["right"] else "left"
     assert m.phase[last][strikes[-1]] == 1  # the closing foot lands flat
     assert sum(len(v) for v in ev.toe_offs.values()) == 7
+
+
+BAD_MOTIONS = [None, "walk.npz", {}, 5, [None]]
+
+
+@pytest.mark.parametrize("bad", BAD_MOTIONS, ids=repr)
+@pytest.mark.parametrize("fn", ["angles", "events", "step_widths", "csv_text", "cycles", "write_csv"])
+def test_hostile_inputs_are_refused_naming_the_parameter(walk, tmp_path, fn, bad):
+    """Hostile inputs: a ValueError naming the parameter, before anything is written."""
+    bad = [walk] if bad == [None] else bad
+    args = (bad, tmp_path / "a.csv") if fn == "write_csv" else (bad,)
+    with pytest.raises(ValueError, match="motion must be a walker.Motion"):
+        getattr(clinical, fn)(*args)
+    assert not (tmp_path / "a.csv").exists()
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    *[({"clinical": c}, "clinical must be a ClinicalAngles") for c in ("x", {}, 5)],
+    *[({"points": p}, r"points must be an integer( in \[2, 100000\])?") for p in
+      (10**12, 0, 1, True, None, "abc", 1.5, float("nan"))],
+    *[({"skip": s}, r"skip(\[\d\])? must be") for s in ((0,), (-1, 0), (0, -1), "ab", None, 5, (1.5, 0), (True, 0))],
+], ids=repr)
+def test_hostile_cycle_arguments_are_refused(walk, kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        clinical.cycles(walk, "right", **kwargs)
+
+
+@pytest.mark.parametrize("stats, norms, name", [
+    (None, clinical.NORMS, "stats must be a CycleStats"), ("x", clinical.NORMS, "stats must be a CycleStats"),
+    ("ok", ["x"], "norms must be a sequence of Feature"), ("ok", None, "norms must be a sequence of Feature"),
+    ("ok", 5, "norms must be a sequence of Feature"), ("ok", "abc", "norms must be a sequence of Feature"),
+], ids=repr)
+def test_hostile_feature_arguments_are_refused(walk, stats, norms, name):
+    stats = clinical.cycles(walk, "right") if stats == "ok" else stats
+    with pytest.raises(ValueError, match=name):
+        clinical.features(stats, norms)
+
+
+def test_step_widths_name_a_missing_foot_segment(walk):
+    keep = [i for i, n in enumerate(walk.segments) if n != "left_foot"]
+    try:
+        m = walker.Motion(times=walk.times, segments=tuple(walk.segments[i] for i in keep),
+                          centers=walk.centers[:, keep], semi_axes=walk.semi_axes[keep],
+                          rotations=walk.rotations[:, keep], joints=walk.joints, body=walk.body,
+                          phase=walk.phase, contact=walk.contact)
+    except ValueError:
+        pytest.skip("a Motion must hold every segment")
+    with pytest.raises(ValueError, match="left_foot"):
+        clinical.step_widths(m)

@@ -345,3 +345,51 @@ def test_read_refuses_channels_of_the_wrong_type(tmp_path):
         OpenEXR.File({}, {"RGB": rgb, name: arr}).write(str(tmp_path / "t.exr"))
         with pytest.raises(ValueError, match=f"has channel '{name}' of type .*{want}"):
             read_exr(tmp_path / "t.exr")
+
+
+_RGB = np.zeros((2, 3, 3), np.float32)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    *[({"attributes": {"foo": v}}, r"attributes\['foo'\] must be") for v in
+      (object(), None, {"a": 1}, np.zeros((5, 5)), 2**40, -2**31 - 1, True, Fraction(2**40, 3), Fraction(1, 2**33),
+       ("a", 1), [], (), 1j, b"abc", np.zeros(3, np.complex128), np.zeros((2, 2)), np.zeros(4, np.int32),
+       np.zeros(3, np.int64) + 2**40, np.array(["a", "b", "c"]))],
+    ({"attributes": {"": 1}}, "attributes keys must be non-empty str"),
+    ({"attributes": {1: 2}}, "attributes keys must be non-empty str"),
+    ({"attributes": "notadict"}, "attributes must be a mapping"),
+    ({"attributes": {"channels": 1}}, "attributes must not set the structural"),
+    ({"rgb": _RGB + 1j}, "rgb must be real"),
+    ({"rgb": np.full((2, 3, 3), "x")}, "rgb must hold numbers"),
+    ({"depth": np.full((2, 3), "1.0x")}, "depth must hold numbers"),
+    ({"depth": np.zeros((2, 3)) + 1j}, "depth must be real"),
+    ({"cryptomatte": (np.zeros((2, 3), int), "head")}, "cryptomatte names must be a sequence"),
+    ({"cryptomatte": (np.zeros((2, 3), int), None)}, "cryptomatte names must be a sequence"),
+    ({"cryptomatte": (np.zeros((2, 3), int), ["a", 5])}, "cryptomatte names must be a sequence"),
+    ({"far_depth": 1e10}, "far_depth sets the background of depth: pass depth too"),
+], ids=repr)
+def test_hostile_inputs_are_refused_naming_the_parameter(tmp_path, kwargs, name):
+    """Hostile inputs: a ValueError naming the parameter (or attribute key), before anything is written."""
+    kwargs = dict(kwargs)
+    rgb = kwargs.pop("rgb", _RGB)
+    target = tmp_path / "a.exr"
+    with pytest.raises(ValueError, match=name):
+        write_exr(target, rgb, **kwargs)
+    assert not target.exists() and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("value, back", [
+    (5, 5), (-2**31, -2**31), (np.int64(7), 7), (1.5, 1.5), (np.float32(0.5), 0.5), ("héllo", "héllo"),
+    (Fraction(30000, 1001), Fraction(30000, 1001)), (("a", "b"), ["a", "b"]), (["a"], ["a"]),
+    (np.arange(3.0), np.arange(3.0)), ((1.0, 2.0), [1.0, 2.0]), (np.eye(4, dtype=np.float32), np.eye(4)),
+    (np.eye(3), np.eye(3)), ((1, 2, 3), [1, 2, 3]), (np.arange(6, dtype=np.float32), np.arange(6.0)),
+    (np.array([2.5]), [2.5]),
+], ids=repr)
+def test_accepted_attributes_read_back(tmp_path, value, back):
+    """Every attribute type check_attributes lets through is written and read back faithfully."""
+    path = write_exr(tmp_path / "a.exr", _RGB, attributes={"foo": value})
+    got = read_exr(path).attributes["foo"]
+    if isinstance(back, (int, float, str, Fraction)):
+        assert got == back and type(got) is type(back)
+    else:
+        np.testing.assert_array_equal(np.asarray(got), np.asarray(back))

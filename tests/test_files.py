@@ -129,3 +129,20 @@ def test_long_names_leave_room_for_the_temporary_suffix(tmp_path):
     name = "x" * 236 + ".bin"
     assert write_atomic(tmp_path / name, lambda f: f.write(b"x")).read_bytes() == b"x"
     assert _names(tmp_path) == [name]
+
+
+@pytest.mark.parametrize("overwrite", ["False", "yes", 1, None])
+def test_overwrite_must_be_a_bool_never_a_truthy_string(tmp_path, overwrite):
+    """`overwrite="False"` is truthy: it used to replace the file."""
+    target = tmp_path / "keep.txt"
+    target.write_text("mine")
+    with pytest.raises(ValueError, match="overwrite must be True or False"):
+        write_atomic(target, lambda f: f.write(b"new"), overwrite=overwrite)
+    assert target.read_text() == "mine"
+
+
+@pytest.mark.parametrize("path, match", [(123, "path must be a file name"), ("", "path must name a file"),
+                                         ("bad\0name", "NUL")])
+def test_paths_that_are_not_file_names_are_refused(path, match):
+    with pytest.raises(ValueError, match=match):
+        check_target(path)

@@ -251,22 +251,41 @@ def _gone_pid() -> int:
     return gone.pid
 
 
-@pytest.mark.parametrize("host", [None, "another-host"])
-def test_a_live_lock_makes_a_second_render_fail_at_once(motion, tmp_path, calls, host):
-    pid = os.getppid() if host is None else _gone_pid()  # a process that runs, or one on a host we cannot see
-    text = _lock(tmp_path, pid, host)
-    with pytest.raises(FolderLockedError) as info:
-        _render(motion, tmp_path)
+def test_a_held_lock_makes_a_second_render_fail_at_once(motion, tmp_path, calls):
+    """While a render holds the lock (flock) a second one fails at once, naming the holder, and touches nothing."""
+    import fcntl
+
+    text = _lock(tmp_path, os.getppid())
+    fd = os.open(tmp_path / LOCK_NAME, os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(FolderLockedError) as info:
+            _render(motion, tmp_path)
+    finally:
+        os.close(fd)
     message = str(info.value)
-    assert f"pid {pid}" in message and "being rendered by another walker render" in message
+    assert f"pid {os.getppid()}" in message and "being rendered by another walker render" in message
     assert "\n" not in message and calls.names == []
     assert os.listdir(tmp_path) == [LOCK_NAME] and (tmp_path / LOCK_NAME).read_text() == text
 
 
-def test_the_lock_of_a_process_that_is_gone_is_taken_over(motion, tmp_path):
-    _lock(tmp_path, _gone_pid())
+@pytest.mark.parametrize("owner", ["gone", "pid-reused", "another-host"])
+def test_a_lock_nobody_holds_is_taken_over(motion, tmp_path, owner):
+    """A killed render's lock file stays, but its flock ended with the process: taken over, whatever pid it
+    names (in a container a new process may have the dead one's pid, e.g. 1) and whatever host."""
+    pid = {"gone": _gone_pid(), "pid-reused": os.getppid(), "another-host": 1}[owner]
+    _lock(tmp_path, pid, "elsewhere" if owner == "another-host" else None)
     files = _render(motion, tmp_path, frames=[0, 1])
     assert len(files) == 5 and LOCK_NAME not in os.listdir(tmp_path)
+
+
+def test_a_fifo_where_the_lock_or_manifest_goes_is_refused_not_waited_on(motion, tmp_path):
+    for name in (LOCK_NAME, MANIFEST_NAME):
+        folder = tmp_path / name.replace(".", "_")
+        folder.mkdir()
+        os.mkfifo(folder / name)
+        with pytest.raises((ValueError, FileExistsError), match="not a regular file"):
+            _render(motion, folder)
 
 
 def test_two_renders_at_once_into_one_folder(tmp_path, capsys):

@@ -194,3 +194,15 @@ def test_compressed_archives_load_too(synthetic_motion, tmp_path):
     with zipfile.ZipFile(tmp_path / "z.npz") as z:
         assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
     assert_motions_equal(m, Motion.load(tmp_path / "z.npz"))
+
+
+def test_save_refuses_what_load_would_refuse(tmp_path, monkeypatch):
+    """Motion.load reads at most walker._npz.MAX_TOTAL_BYTES; save says so before writing a file it cannot read."""
+    import walker
+    import walker.motion as motion_module
+
+    m = walker.walk(walker.HumanModel(height=1.6), 1.1, 1, samples_per_step=10)
+    monkeypatch.setattr(motion_module, "MAX_TOTAL_BYTES", 10_000)
+    with pytest.raises(ValueError, match="that Motion.load reads"):
+        m.save(tmp_path / "big.npz")
+    assert list(tmp_path.iterdir()) == []

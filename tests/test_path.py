@@ -120,3 +120,19 @@ def test_turn_limit_is_inclusive():
     b = np.deg2rad(MAX_TURN_DEG + 1)
     with pytest.raises(ValueError, match="waypoints must not turn"):
         Path([[0, 0], [1, 0], [1 + np.cos(b), np.sin(b)]])
+
+
+@pytest.mark.parametrize("call, name", [
+    *[(lambda b=b: Path([[0, 0], [1, 0]], speeds=b), "speeds") for b in (True, [True], np.array([False]))],
+    *[(lambda h=h: Path.straight(heading=h), r"heading must be (in \[-1e\+06, 1e\+06\] rad|a)")
+      for h in (1e300, -1e7, float("nan"), float("inf"), "x", None, 1j, True)],
+    *[(lambda st=st: Path.straight(start=st), "start must be") for st in
+      ("ab", (0, 0, 0), None, (np.nan, 0), (True, False), [[0, 0]], 1j)],
+    *[(lambda s=s: Path([[0, 0], [1, 0]]).pose_at(s), r"s \(arc length, metres\) must be")
+      for s in (np.nan, np.inf, None, 1 + 1j, [0.0, np.nan], "x", True)],
+    *[(lambda s=s: Path([[0, 0], [1, 0]], speeds=1.0).speed_at(s), r"s \(arc length, metres\) must be")
+      for s in (np.nan, None, 1 + 1j)],
+], ids=repr)
+def test_hostile_inputs_are_refused_naming_the_parameter(call, name):
+    with pytest.raises(ValueError, match=name):
+        call()

@@ -186,3 +186,24 @@ def test_clinical_report_has_nine_panels_with_both_sides_and_the_norms(tmp_path)
     knee = axes[clinical.PANELS.index("knee_flexion")]
     assert len(knee.patches) == 3  # loading peak, stance minimum and swing peak boxes
     assert "Perry & Burnfield" in fig._supxlabel.get_text()
+
+
+@pytest.mark.parametrize("kw, match", [({"cycle": "False"}, "cycle must be True or False"),
+                                       ({"mirror_left": None}, "mirror_left must be True or False"),
+                                       ({"figsize": (0, 5)}, "figsize must be in"),
+                                       ({"figsize": (float("nan"), 5)}, "figsize must be in"),
+                                       ({"figsize": 5}, r"figsize must be \(width, height\)"),
+                                       ({"limbs": "leg"}, "limbs must be distinct names")])
+def test_plot_options_are_checked(synthetic_motion, tmp_path, kw, match):
+    with pytest.raises(ValueError, match=match):
+        plot_joint_profiles(synthetic_motion(n_frames=30), tmp_path / "p.png", **kw)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("bad", [None, "walk.npz", {}, 5])
+def test_plots_refuse_what_is_not_a_motion(tmp_path, bad):
+    from walker.plot import plot_clinical
+
+    for plot in (plot_joint_profiles, plot_clinical):
+        with pytest.raises(ValueError, match="motion must be a walker.Motion"):
+            plot(bad, tmp_path / "p.png")

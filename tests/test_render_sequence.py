@@ -554,7 +554,7 @@ def test_blender_layout_through_render_sequence(motion, tmp_path):
     ({"far_depth": -1.0}, r"far_depth must be in \(0, "),
     ({"far_depth": float("nan")}, r"far_depth must be in \(0, "),
     ({"layout": "nuke"}, "layout must be one of 'standard', 'blender'"),
-    ({"owner": 7}, "owner must be a string or None"),
+    ({"owner": 7}, "owner must be a non-empty string or None"),
 ])
 def test_bad_exr_options_are_refused_before_anything_is_written(motion, tmp_path, no_render, kwargs, match):
     out = tmp_path / "out"
@@ -665,8 +665,8 @@ def test_default_workers_fit_into_the_memory(monkeypatch):
 
 
 def test_frames_are_described_as_they_render_not_all_up_front(tmp_path, monkeypatch):
-    """Setup is O(1) in the number of frames: when the first frame starts rendering only the first frame of
-    the 2,001 has been described (FrameJobs makes each job when it is asked for)."""
+    """Setup is O(1) in the number of frames: when the first frame starts rendering only a few of the 2,001
+    have been described (the first and last of each shot, checked up front, and the first to render)."""
     import walker
     from mitsuba_scenes import frame_jobs
 
@@ -681,7 +681,7 @@ def test_frames_are_described_as_they_render_not_all_up_front(tmp_path, monkeypa
     monkeypatch.setattr(render_mod, "_render_job", first_frame)
     with pytest.raises(RuntimeError, match=r"stop: (\d+) described") as info:
         render_sequence(long_walk, tmp_path / "f", "45", 16, 12, workers=1, progress=False)
-    assert long_walk.n_frames == 2001 and int(info.value.args[0].split()[1]) <= 2
+    assert long_walk.n_frames == 2001 and int(info.value.args[0].split()[1]) <= 4
 
 
 def test_the_pool_queue_stays_short(motion, tmp_path, monkeypatch):
@@ -722,3 +722,35 @@ def test_the_pool_queue_stays_short(motion, tmp_path, monkeypatch):
     render_mod._run_pool(jobs, None, 2, results, None)
     assert len(peak) == 20 and all(r is not None for r in results)
     assert max(peak) == 2 * render_mod.POOL_QUEUE_PER_WORKER
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"far_depth": 1e10}, "far_depth sets the depth channel's background: it needs depth=True"),
+    ({"exr": False, "png": True, "owner": "Ada"}, "owner apply to EXR frames"),
+    ({"exr": False, "png": True, "layout": "blender"}, "layout apply to EXR frames"),
+    ({"exr": False, "png": True, "compression": "zstd"}, "compression apply to EXR frames"),
+    ({"owner": ""}, "owner must be a non-empty string or None"),
+    ({"gif_fps": 80}, r"gif_fps must be in \(0, 50\]"),
+    ({"overwrite": "False"}, "overwrite must be True or False"),
+])
+def test_options_that_would_be_ignored_are_refused_as_on_the_command_line(motion, tmp_path, kw, match):
+    with pytest.raises(ValueError, match=match):
+        render_sequence(motion, tmp_path / "f", "45", 16, 12, frames=[0], workers=1, progress=False, **kw)
+    assert not (tmp_path / "f").exists()
+
+
+def test_a_bad_option_in_a_later_shot_is_refused_before_the_first_frame(motion, tmp_path):
+    sweep = Sweep((ViewShot("45", frames=1, options={"fov_deg": 40}), ViewShot("45", frames=1,
+                                                                             options={"fov_deg": 500})))
+    with pytest.raises(ValueError, match="fov_deg must be in"):
+        render_sequence(motion, tmp_path / "f", sweep, 16, 12, workers=1, progress=False, preview=False)
+    assert not (tmp_path / "f").exists()
+
+
+def test_a_frame_beyond_the_coordinate_bound_is_refused_before_the_first_frame(motion, tmp_path):
+    centers = motion.centers.copy()
+    centers[5:, :, 0] += 2e7
+    far = dataclasses.replace(motion, centers=centers)
+    with pytest.raises(ValueError, match="motion frame 5 lies 2e\\+07 m from the origin"):
+        render_sequence(far, tmp_path / "f", "45", 16, 12, workers=1, progress=False)
+    assert not (tmp_path / "f").exists()

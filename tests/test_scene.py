@@ -251,3 +251,40 @@ def test_strobe_scene_refuses_what_is_not_a_motion_or_frames():
     for bad in (3, {0: 1}, "01"):
         with pytest.raises(ValueError, match="frames must be a sequence of frame indices"):
             strobe_scene(m, bad)
+
+
+def test_scene_consumers_refuse_what_is_not_a_scene_and_bad_flags():
+    import walker
+    from mitsuba_scenes import reference
+    from mitsuba_scenes.mitsuba import scene_dict_from
+
+    m = walker.walk(walker.HumanModel(), 1.3, 1, 4)
+    for bad in (None, "x", {}, m):
+        with pytest.raises(ValueError, match="scene must be a FrameScene"):
+            scene_dict_from(bad)
+        with pytest.raises(ValueError, match="scene must be a FrameScene"):
+            reference.render(bad)
+    fs = describe(m, 0, "45", 16, 12)
+    for bad in ("yes", "False", 1, None):
+        with pytest.raises(ValueError, match="alpha must be True or False"):
+            scene_dict_from(fs, alpha=bad)
+        with pytest.raises(ValueError, match="shadows must be True or False"):
+            reference.render(fs, shadows=bad)
+    with pytest.raises(ValueError, match="integrator must be a Mitsuba integrator dict or None"):
+        scene_dict_from(fs, integrator="direct")
+
+
+def test_frame_scene_refuses_scaled_rotations_and_bad_times_and_intensities():
+    import dataclasses
+
+    import walker
+
+    fs = describe(walker.walk(walker.HumanModel(), 1.3, 1, 4), 0, "45", 16, 12)
+    for R in (2 * fs.rotations, -fs.rotations):
+        with pytest.raises(ValueError, match="rotations must be proper rotations"):
+            dataclasses.replace(fs, rotations=R)
+    with pytest.raises(ValueError, match="time_s must be"):
+        dataclasses.replace(fs, time_s=float("nan"))
+    for bad in (True, 1e300, "grey"):
+        with pytest.raises(ValueError, match="light_intensity must be an RGB triple"):
+            dataclasses.replace(fs, light_intensity=bad)

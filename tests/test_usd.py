@@ -285,7 +285,7 @@ def test_a_failed_export_leaves_nothing_behind(small_walk, tmp_path, monkeypatch
     ({"path": "walk.abc"}, r"path must end in \.usda, \.usdc, \.usd"),
     ({"path": "walk.usdz"}, r"path must end in \.usda, \.usdc, \.usd"),
     ({"up": "x"}, "up must be one of 'z', 'y', got 'x'"),
-    ({"fps": 0}, r"fps must be in \(0, inf\)"),
+    ({"fps": 0}, r"fps must be in \(0, 10000\]"),
 ])
 def test_bad_options_name_the_parameter(small_walk, tmp_path, kw, match):
     path = tmp_path / kw.pop("path", "walk.usda")
@@ -331,3 +331,23 @@ def test_missing_pxr_names_the_extra(small_walk, tmp_path, monkeypatch):
 def test_import_walker_and_a_walk_do_not_import_pxr():
     code = "import sys, walker; walker.walk(walker.HumanModel(), 1.3, 1, 4); assert 'pxr' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    *[({"motion": m}, "motion must be a walker.Motion") for m in (None, "walk.npz", {}, 5, [0])],
+    *[({"fps": f}, r"fps must be (in \(0, 10000\]|a)") for f in (1e300, 1e4 + 1, 0.0, -1.0, float("nan"), "x", True)],
+    *[({"floor": f}, "floor must be True or False") for f in ("no", "False", None, 1, 0.0)],
+    *[({"up": u}, "up must be one of") for u in ([], {}, "x", None)],
+], ids=repr)
+@pytest.mark.parametrize("write", [False, True])
+def test_hostile_inputs_are_refused_naming_the_parameter(small_walk, tmp_path, kwargs, name, write):
+    """Hostile inputs: a ValueError naming the parameter, before anything is written."""
+    kwargs = dict(kwargs)
+    motion = kwargs.pop("motion", small_walk)
+    target = tmp_path / "a.usda"
+    with pytest.raises(ValueError, match=name):
+        if write:
+            wusd.write_usd(motion, target, **kwargs)
+        else:
+            wusd.usd_stage(motion, **kwargs)
+    assert not target.exists()

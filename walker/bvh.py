@@ -54,6 +54,15 @@ _LOCK_EPS = 1e-12
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 
 
+def _require_motion(motion):
+    """``walker.motion.require_motion`` without importing walker.motion (which imports this module and
+    ``walker.usd``): isinstance(motion, walker.Motion) read off the class's MRO."""
+    if not any(c.__name__ == "Motion" and c.__module__ == "walker.motion" for c in type(motion).__mro__):
+        raise ValueError(f"motion must be a walker.Motion (walker.walk(...) or walker.Motion.load(path)), got "
+                         f"{type(motion).__name__}")
+    return motion
+
+
 def _check_order(order: str, name: str = "euler_order") -> str:
     up = str(order).upper()
     if up not in EULER_ORDERS:
@@ -136,6 +145,10 @@ def joint_positions(motion) -> np.ndarray:
 
 def _tree(parents: Sequence[int], S: int) -> tuple[int, list[list[int]]]:
     """Root index and children lists of a parent array; ValueError unless it is one tree over S nodes."""
+    if isinstance(parents, (str, bytes)) or not isinstance(parents, (Sequence, np.ndarray)):
+        raise ValueError(f"parents must be a sequence of segment indices (-1 for the root), got {parents!r:.80}")
+    if not all(isinstance(p, (int, np.integer)) and not isinstance(p, (bool, np.bool_)) for p in parents):
+        raise ValueError(f"parents entries must be integers (-1 or a segment index), got {list(parents)!r:.80}")
     parents = [int(p) for p in parents]
     if len(parents) != S:
         raise ValueError(f"parents must have one entry per segment ({S}), got {len(parents)}")
@@ -158,9 +171,13 @@ def _tree(parents: Sequence[int], S: int) -> tuple[int, list[list[int]]]:
     return roots[0], children
 
 
+#: The longest frame time accepted, seconds (one frame an hour).
+MAX_FRAME_TIME_S = 3600.0
+
+
 def _frame_time(times: np.ndarray, frame_time_s: float | None) -> float:
     if frame_time_s is not None:
-        return check_range(frame_time_s, 0.0, np.inf, "frame_time_s", unit="s", lo_open=True, hi_open=True)
+        return check_range(frame_time_s, 0.0, MAX_FRAME_TIME_S, "frame_time_s", unit="s", lo_open=True)
     if len(times) < 2:
         raise ValueError("frame_time_s must be given (seconds, > 0) for a motion with fewer than 2 frames")
     dt = np.diff(np.asarray(times, dtype=np.float64))
@@ -220,7 +237,7 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
         Bad option; anchors missing; non-uniform times; rotations not proper rotations; a joint offset not
         constant in its parent's frame within 1e-6 m (a non-rigid skeleton).
     """
-    auto, euler_order, parents = _check_options(motion, unit, up, euler_order, parents)
+    auto, euler_order, parents = _check_options(_require_motion(motion), unit, up, euler_order, parents)
     root, children = _tree(parents, len(motion.segments))
     dt = _frame_time(motion.times, frame_time_s)
     R = _proper_rotations(motion)
@@ -244,9 +261,9 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
 
 def _check_options(motion, unit, up, euler_order, parents):
     """(auto, order, parents) for :func:`bvh_text`, checked against the motion's segment names."""
-    if unit not in UNITS:
+    if not isinstance(unit, str) or unit not in UNITS:
         raise ValueError(f"unit must be one of {', '.join(UNITS)}, got {unit!r}")
-    if up not in _AXES:
+    if not isinstance(up, str) or up not in _AXES:
         raise ValueError(f"up must be one of {', '.join(_AXES)}, got {up!r}")
     auto = str(euler_order).lower() == "auto"
     if not auto:
@@ -350,6 +367,6 @@ def write_bvh(motion, path, *, overwrite: bool = False, unit: str = "m", up: str
     FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError
         As ``walker.files.check_target``.
     """
-    text = bvh_text(motion, unit=unit, up=up, euler_order=euler_order, parents=parents,
+    text = bvh_text(_require_motion(motion), unit=unit, up=up, euler_order=euler_order, parents=parents,
                     frame_time_s=frame_time_s)
     return write_atomic(path, lambda f: f.write(text.encode("ascii")), overwrite=overwrite)

@@ -23,13 +23,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from ._geometry import rot_y
 from .bvh import euler_from_matrices
 from .files import write_atomic
+from .motion import require_motion
+from .validation import check_int
 
 __all__ = ["ANGLES", "PANELS", "STANDING_PELVIC_TILT_DEG", "NORMS", "STEP_WIDTH_NORM_M", "ClinicalAngles",
            "GaitEvents", "CycleStats", "Feature", "FeatureValue", "angles", "events", "cycles", "features",
@@ -110,7 +112,7 @@ def angles(motion) -> ClinicalAngles:
     ValueError
         The motion lacks the waist, thigh, shank or foot segments, or {B} has no horizontal heading.
     """
-    names = tuple(motion.segments)
+    names = tuple(require_motion(motion).segments)
     need = ["waist"] + [f"{s}_{p}" for s in ("right", "left") for p in ("thigh", "shank", "foot")]
     missing = [n for n in need if n not in names]
     if missing:
@@ -142,6 +144,7 @@ def events(motion) -> GaitEvents:
     frame 0 if it starts at heel strike) and toe offs (where it turns to swing) of both feet, from
     ``motion.phase`` (``walker.PHASES``; a foot set down flat at the end of a walk into standing lands on its
     whole sole, label foot flat)."""
+    require_motion(motion)
     hs, to = {}, {}
     for side in ("right", "left"):
         p = np.asarray(motion.phase[side])
@@ -183,6 +186,14 @@ def cycles(motion, side: str = "right", *, clinical: ClinicalAngles | None = Non
     ValueError
         ``side`` unknown, or no complete cycle is left.
     """
+    require_motion(motion)
+    if clinical is not None and not isinstance(clinical, ClinicalAngles):
+        raise ValueError(f"clinical must be a ClinicalAngles (walker.clinical.angles(motion)) or None, got "
+                         f"{type(clinical).__name__}")
+    points = check_int(points, 2, "points", 100_000)
+    skip = _check_skip(skip)
+    if side not in ("right", "left"):
+        raise ValueError(f"side must be 'right' or 'left', got {side!r}")
     clinical = angles(motion) if clinical is None else clinical
     values = clinical.side(side)
     ev = events(motion)
@@ -207,6 +218,13 @@ def cycles(motion, side: str = "right", *, clinical: ClinicalAngles | None = Non
     sd = {n: np.std(v, axis=0) for n, v in stack.items()}
     return CycleStats(side=side, percent=pct, mean=MappingProxyType(mean), sd=MappingProxyType(sd),
                       n_cycles=len(pairs), toe_off_percent=float(np.mean(toe)) if toe else float("nan"))
+
+
+def _check_skip(skip) -> tuple[int, int]:
+    """``skip`` as a pair of non-negative ints; ValueError naming skip otherwise."""
+    if isinstance(skip, (str, bytes)) or not isinstance(skip, Sequence) or len(skip) != 2:
+        raise ValueError(f"skip must be a pair (start, end) of non-negative integers, got {skip!r}")
+    return (check_int(skip[0], 0, "skip[0]"), check_int(skip[1], 0, "skip[1]"))
 
 
 @dataclass(frozen=True)
@@ -276,6 +294,11 @@ class FeatureValue:
 
 def features(stats: CycleStats, norms: tuple[Feature, ...] = NORMS) -> list[FeatureValue]:
     """The normative features measured on one side's mean cycle."""
+    if not isinstance(stats, CycleStats):
+        raise ValueError(f"stats must be a CycleStats (walker.clinical.cycles(motion)), got {type(stats).__name__}")
+    if (isinstance(norms, (str, bytes)) or not isinstance(norms, Sequence)
+            or not all(isinstance(f, Feature) for f in norms)):
+        raise ValueError(f"norms must be a sequence of Feature (e.g. walker.clinical.NORMS), got {norms!r:.80}")
     pct = stats.percent
     out = []
     for f in norms:
@@ -307,7 +330,10 @@ def features(stats: CycleStats, norms: tuple[Feature, ...] = NORMS) -> list[Feat
 def step_widths(motion) -> np.ndarray:
     """Distances (metres) between the heel centres of successive heel strikes of opposite feet, across the
     walking direction. The heel centre is the rearmost point of the foot ellipsoid's long axis."""
-    names = tuple(motion.segments)
+    names = tuple(require_motion(motion).segments)
+    missing = [f"{side}_foot" for side in ("right", "left") if f"{side}_foot" not in names]
+    if missing:
+        raise ValueError(f"motion.segments must include {missing} for step widths")
     ev = events(motion)
     P = _progression_frames(motion)
     strikes = sorted((int(i), side) for side in ("right", "left") for i in ev.heel_strikes[side])
@@ -328,7 +354,7 @@ def csv_text(motion) -> str:
     """Per-frame clinical angles as CSV: a header of ``#`` lines naming the units and conventions, then
     columns frame, time_s, right_phase, left_phase (``walker.PHASES`` labels 0-3) and, for each side and
     each name of ``ANGLES``, ``<side>_<angle>_deg``."""
-    a = angles(motion)
+    a = angles(require_motion(motion))
     names = [f"{side}_{n}_deg" for side in ("right", "left") for n in ANGLES]
     head = [
         "# walker clinical gait angles, degrees, per frame",
@@ -351,5 +377,5 @@ def csv_text(motion) -> str:
 def write_csv(motion, path, *, overwrite: bool = False):
     """Write :func:`csv_text` of ``motion`` to ``path`` atomically; returns the path (``walker.files``
     errors: FileExistsError without ``overwrite``, ...)."""
-    text = csv_text(motion)
+    text = csv_text(require_motion(motion))
     return write_atomic(path, lambda f: f.write(text.encode("utf-8")), overwrite=overwrite)

@@ -18,6 +18,8 @@ import stat
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 __all__ = ["check_target", "write_atomic"]
 
 
@@ -43,7 +45,15 @@ def check_target(path, overwrite: bool = False) -> Path:
     ValueError
         ``path`` exists but is not a regular file (a device, FIFO, socket or symbolic link).
     """
+    if not isinstance(overwrite, (bool, np.bool_)):  # "False" is truthy: never let it replace a file
+        raise ValueError(f"overwrite must be True or False, got {overwrite!r}")
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path must be a file name (str or os.PathLike), got {type(path).__name__}")
     path = Path(path)
+    if not str(path).strip() or path.name in ("", ".", ".."):
+        raise ValueError(f"path must name a file, got {str(path)!r}")
+    if "\0" in str(path):
+        raise ValueError(f"path must not contain a NUL character, got {str(path)!r}")
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.exists():
         raise FileNotFoundError(f"folder {str(folder)!r} of {str(path)!r} does not exist")

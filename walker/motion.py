@@ -7,6 +7,7 @@ times in seconds.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -14,13 +15,13 @@ from typing import Mapping
 import numpy as np
 
 from ._contract import JOINT_SIZES, SIDES, check_motion
-from ._npz import NpzReader
+from ._npz import MAX_TOTAL_BYTES, NpzReader
 from .bvh import write_bvh
 from .files import write_atomic
 from .skeleton import JOINT_GROUPS, PARENTS, SEGMENTS
 from .usd import write_usd
 
-__all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "Motion"]
+__all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "Motion", "require_motion"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,7 +85,8 @@ class Motion:
         FileExistsError
             ``path`` exists and ``overwrite`` is False.
         ValueError
-            A ``meta`` value cannot be stored as JSON, or ``meta`` would not load again (JSON of more than
+            The arrays exceed ``walker._npz.MAX_TOTAL_BYTES`` (1 GiB, about 500,000 frames: :meth:`load`
+            would refuse the file), a ``meta`` value cannot be stored as JSON, or ``meta`` would not load again (JSON of more than
             2**20 characters or nested deeper than 32), or ``path`` is not a regular file (a device, FIFO or
             link is never replaced).
         FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError
@@ -113,6 +115,11 @@ class Motion:
             if arr.dtype == object:
                 raise ValueError(f"Motion.{name.split('.')[0]} must hold numeric or string arrays, "
                                  f"got an object array for {name!r}")
+        size = sum(arr.nbytes + 128 for arr in arrays.values())  # + each .npy header
+        if size > MAX_TOTAL_BYTES:
+            raise ValueError(f"motion of {self.n_frames} frames takes {size / 2**30:.2f} GiB, more than the "
+                             f"{MAX_TOTAL_BYTES / 2**30:.0f} GiB that Motion.load reads (walker._npz.MAX_TOTAL_BYTES): "
+                             "save fewer frames (e.g. a lower fps or fewer steps)")
         return write_atomic(path, lambda f: np.savez(f, **arrays), overwrite=overwrite)
 
     @classmethod
@@ -136,6 +143,8 @@ class Motion:
             or field (``missing key 'times'``, ``motion.times must be strictly increasing, ...``), for an
             empty, truncated or corrupt file, a file of another kind, a zip bomb, or a contract violation.
         """
+        if not isinstance(path, (str, os.PathLike)):  # an int would be read as a file descriptor
+            raise ValueError(f"path must be a file name (str or os.PathLike), got {type(path).__name__}")
         with NpzReader(path, "walker.Motion") as npz:
             fields = _read_fields(npz)
         try:
@@ -174,6 +183,15 @@ _MAX_JSON_DEPTH = 32
 #: The kinds of dtype each member may hold: real numbers, integers, bools, strings.
 _REAL, _INT, _BOOL, _TEXT = "fiu", "iu", "b", "U"
 _KINDS = {_REAL: "real numbers (a float or integer dtype)", _INT: "integers", _BOOL: "bools", _TEXT: "text"}
+
+
+def require_motion(motion, name: str = "motion") -> "Motion":
+    """``motion`` if it is a :class:`Motion`; ValueError naming ``name`` otherwise (not an AttributeError from
+    deep inside the caller)."""
+    if not isinstance(motion, Motion):
+        raise ValueError(f"{name} must be a walker.Motion (walker.walk(...) or walker.Motion.load(path)), got "
+                         f"{type(motion).__name__}")
+    return motion
 
 
 def _meta_to_json(meta: Mapping[str, object]) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 from ._curves import smoothstep
 from .validation import as_float_array, check_finite, check_range
 
-__all__ = ["Path", "MAX_TURN_DEG", "MAX_COORDINATE_M"]
+__all__ = ["Path", "MAX_TURN_DEG", "MAX_COORDINATE_M", "MAX_HEADING_RAD"]
 
 #: Sharpest allowed turn at a waypoint, degrees (a U-turn cannot be blended into a walk).
 MAX_TURN_DEG = 120.0
@@ -28,6 +28,27 @@ MAX_TURN_DEG = 120.0
 MAX_COORDINATE_M = 1e7
 
 _DEDUP_TOL_M = 1e-9
+
+#: Largest |heading| accepted by :meth:`Path.straight`, radians (beyond it cos/sin lose all precision).
+MAX_HEADING_RAD = 1e6
+
+
+def _has_bools(x) -> bool:
+    """True if ``x`` is a bool or holds one (NumPy would read True as 1.0)."""
+    try:
+        arr = np.asarray(x)
+    except (TypeError, ValueError):
+        return False
+    return arr.dtype.kind == "b" or (arr.dtype.kind == "O" and any(isinstance(v, (bool, np.bool_))
+                                                                    for v in arr.flat))
+
+
+def _arc_length(s) -> np.ndarray:
+    """``s`` as a finite real float64 array; ValueError naming s otherwise."""
+    if _has_bools(s):
+        raise ValueError(f"s (arc length, metres) must be finite real numbers, got {s!r}")
+    arr = as_float_array(s, "s (arc length, metres)")
+    return check_finite(arr, "s (arc length, metres)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,6 +112,8 @@ class Path:
         if self.speeds is None:
             speeds = None
         else:
+            if _has_bools(self.speeds):
+                raise ValueError(f"speeds must be numbers in m/s, not booleans, got {self.speeds!r}")
             sp = as_float_array(self.speeds, "speeds")
             if sp.ndim == 0:
                 sp = np.full(n_raw - 1, float(sp))
@@ -187,7 +210,7 @@ class Path:
         -------
         xy : (..., 2) metres in {W}; heading : (...,) radians, angle of the walking direction from Wx.
         """
-        s = np.asarray(s, dtype=np.float64)
+        s = _arc_length(s)
         k = np.clip(np.searchsorted(self._piece_start, s, side="right") - 1, 0, len(self._piece_start) - 1)
         ds = s - self._piece_start[k]
         h0 = self._piece_h0[k]
@@ -207,7 +230,7 @@ class Path:
 
         ``default_speed`` is used when the path has no speeds of its own.
         """
-        s = np.asarray(s, dtype=np.float64)
+        s = _arc_length(s)
         if self.speeds is None:
             if default_speed is None:
                 raise ValueError("default_speed is required for a path without speeds")
@@ -220,7 +243,14 @@ class Path:
 
     @classmethod
     def straight(cls, speed: float | None = None, heading: float = 0.0, start=(0.0, 0.0)) -> "Path":
-        """The default path: from ``start`` (metres) straight along ``heading`` (radians, 0 = +Wx)."""
-        start = np.asarray(start, dtype=np.float64)
+        """The default path: from ``start`` (metres, (x, y)) straight along ``heading`` (radians, 0 = +Wx,
+        |heading| <= ``MAX_HEADING_RAD``)."""
+        heading = check_range(heading, -MAX_HEADING_RAD, MAX_HEADING_RAD, "heading", unit="rad")
+        if _has_bools(start):
+            raise ValueError(f"start must be a point (x, y) in metres, got {start!r}")
+        start = as_float_array(start, "start")
+        if start.shape != (2,):
+            raise ValueError(f"start must be a point (x, y) in metres, shape (2,), got shape {start.shape}")
+        check_finite(start, "start")
         end = start + np.array([np.cos(heading), np.sin(heading)])
         return cls(np.stack([start, end]), None if speed is None else [speed])

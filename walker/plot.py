@@ -16,8 +16,8 @@ from . import clinical
 from .dual_elbow import DualElbowChain
 from .elbow import ElbowChain
 from .files import check_target, write_atomic
-from .motion import Motion
-from .validation import check_int, check_range
+from .motion import Motion, require_motion
+from .validation import check_bool, check_int, check_range
 
 __all__ = ["formats", "gait_cycle_frames", "joint_profiles", "plot_joint_profiles", "plot_clinical"]
 
@@ -88,7 +88,10 @@ def joint_profiles(motion: Motion, limb: str, *, cycle: bool = True,
     ValueError
         Unknown limb, missing joint group, or no gait cycle (see :func:`gait_cycle_frames`).
     """
-    if limb not in _LIMB_TITLES:
+    require_motion(motion)
+    check_bool(cycle, "cycle")
+    check_bool(mirror_left, "mirror_left")
+    if not isinstance(limb, str) or limb not in _LIMB_TITLES:
         raise ValueError(f"limb must be one of {', '.join(_LIMB_TITLES)}, got {limb!r}")
     times = np.asarray(motion.times, dtype=np.float64)
     if cycle:
@@ -141,12 +144,15 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     FileExistsError
         ``path`` exists and ``overwrite`` is False.
     """
+    require_motion(motion)
+    if isinstance(limbs, str) or not hasattr(limbs, "__iter__"):
+        raise ValueError(f"limbs must be distinct names from {', '.join(_LIMB_TITLES)}, got {limbs!r}")
     limbs = tuple(limbs)
     if not limbs or any(limb not in _LIMB_TITLES for limb in limbs) or len(set(limbs)) != len(limbs):
         raise ValueError(f"limbs must be distinct names from {', '.join(_LIMB_TITLES)}, got {limbs!r}")
     path, fmt, dpi, Figure, FigureCanvasAgg = _prepare(path, overwrite, dpi)
     columns = [joint_profiles(motion, limb, cycle=cycle, mirror_left=mirror_left) for limb in limbs]
-    fig = Figure(figsize=(4.5 * len(limbs), 11.0) if figsize is None else figsize, dpi=dpi, layout="constrained")
+    fig = Figure(figsize=_figsize(figsize, (4.5 * len(limbs), 11.0)), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(6, len(limbs), sharex=True, squeeze=False)
     toe_off = _toe_offs(motion) if cycle else {}
@@ -159,6 +165,15 @@ def plot_joint_profiles(motion: Motion, path=None, *, cycle: bool = True, limbs:
     if path is not None:
         write_atomic(path, lambda f: fig.savefig(f, format=fmt, dpi=dpi), overwrite=overwrite)
     return fig
+
+
+def _figsize(figsize, default: tuple[float, float]) -> tuple[float, float]:
+    """``figsize`` (width, height) in inches, each in (0, 200]; ``default`` for None."""
+    if figsize is None:
+        return default
+    if isinstance(figsize, (str, bytes)) or not hasattr(figsize, "__len__") or len(figsize) != 2:
+        raise ValueError(f"figsize must be (width, height) in inches, got {figsize!r}")
+    return tuple(check_range(v, 0.0, 200.0, "figsize", unit="inches", lo_open=True) for v in figsize)
 
 
 def _matplotlib():
@@ -260,10 +275,11 @@ def plot_clinical(motion: Motion, path=None, *, skip: tuple[int, int] = (0, 0), 
     ImportError, ValueError, FileExistsError as :func:`plot_joint_profiles`; ValueError if a side has no
     complete gait cycle.
     """
+    require_motion(motion)
     path, fmt, dpi, Figure, FigureCanvasAgg = _prepare(path, overwrite, dpi)
     angles = clinical.angles(motion)
     stats = {side: clinical.cycles(motion, side, clinical=angles, skip=skip) for side in ("right", "left")}
-    fig = Figure(figsize=(12.0, 10.0) if figsize is None else figsize, dpi=dpi, layout="constrained")
+    fig = Figure(figsize=_figsize(figsize, (12.0, 10.0)), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(3, 3, sharex=True)
     for ax, name in zip(axes.ravel(), clinical.PANELS):

@@ -39,8 +39,9 @@ from typing import Mapping
 
 import numpy as np
 
+from .bvh import _require_motion
 from .files import check_target, write_atomic
-from .validation import as_float_array, check_int, check_range, check_vector3
+from .validation import as_float_array, check_bool, check_int, check_range, check_vector3
 
 __all__ = ["FORMATS", "UP_AXES", "SEGMENT_COLOR", "FLOOR_COLOR", "FLOOR_MARGIN_M", "SENSOR_WIDTH_MM",
            "quaternions_from_matrices", "time_codes", "usd_stage", "write_usd"]
@@ -108,6 +109,10 @@ def _sign_continuous(q: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The highest time-code rate accepted, per second.
+MAX_FPS = 1e4
+
+
 def time_codes(motion, fps: float | None = None) -> tuple[np.ndarray, float]:
     """(codes (F,), timeCodesPerSecond): frame f at code times[f] * tcps (see the module docstring).
 
@@ -122,10 +127,10 @@ def time_codes(motion, fps: float | None = None) -> tuple[np.ndarray, float]:
         raise ValueError("motion.times must be a non-empty, finite and strictly increasing (F,) array of seconds")
     meta = getattr(motion, "meta", None) or {}
     if fps is not None:
-        rate = check_range(fps, 0.0, math.inf, "fps", unit="time codes per second", lo_open=True, hi_open=True)
+        rate = check_range(fps, 0.0, MAX_FPS, "fps", unit="time codes per second", lo_open=True)
     elif meta.get("fps") is not None:
-        rate = check_range(meta["fps"], 0.0, math.inf, "motion.meta['fps']", unit="frames per second",
-                           lo_open=True, hi_open=True)
+        rate = check_range(meta["fps"], 0.0, MAX_FPS, "motion.meta['fps']", unit="frames per second",
+                           lo_open=True)
     elif len(t) >= 2:
         rate = 1.0 / float(np.median(np.diff(t)))
     else:
@@ -195,7 +200,7 @@ def _colors(names, colors) -> list[tuple[float, float, float]]:
 
 
 def _check_up(up: str) -> tuple[np.ndarray, str]:
-    if up not in UP_AXES:
+    if not isinstance(up, str) or up not in UP_AXES:
         raise ValueError(f"up must be one of {', '.join(repr(k) for k in UP_AXES)}, got {up!r}")
     return UP_AXES[up]
 
@@ -232,7 +237,9 @@ def usd_stage(motion, *, up: str = "z", floor: bool = True, camera=None, colors=
     ImportError
         ``pxr`` is missing (``pip install "walker[usd]"``).
     """
+    _require_motion(motion)
     C, axis = _check_up(up)
+    floor = check_bool(floor, "floor")
     if file_format not in FORMATS.values():
         raise ValueError(f"file_format must be one of {', '.join(FORMATS.values())}, got {file_format!r}")
     names = tuple(str(s) for s in motion.segments)
@@ -355,8 +362,10 @@ def write_usd(motion, path, *, overwrite: bool = False, up: str = "z", floor: bo
     ImportError
         ``pxr`` is missing (``pip install "walker[usd]"``).
     """
+    _require_motion(motion)
     file_format = _file_format(path)
     _check_up(up)
+    check_bool(floor, "floor")
     _pxr()
     check_target(path, overwrite)  # fail before the stage is built
     stage = usd_stage(motion, up=up, floor=floor, camera=camera, colors=colors, fps=fps, file_format=file_format)

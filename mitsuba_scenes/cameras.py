@@ -145,6 +145,30 @@ VIEWS: Mapping[str, ViewSpec] = MappingProxyType({
 CAMERA_OPTIONS: tuple[str, ...] = ("track", "distance_m", "fov_deg", "azimuth_deg", "elevation_deg", "fill",
                                    "near_clip")
 
+#: The allowed range of each numeric camera option: (lo, hi, unit, lo_open, hi_open).
+OPTION_RANGES = MappingProxyType({
+    "azimuth_deg": (-360.0, 360.0, "degrees", False, False), "elevation_deg": (-89.0, 89.0, "degrees", False, False),
+    "fov_deg": (0.0, 180.0, "degrees", True, True), "fill": (0.0, 1.0, "", True, False),
+    "distance_m": (0.0, 1e5, "m", True, False), "near_clip": (0.0, 1e3, "m", True, False),
+})
+
+
+def check_option(name: str, value) -> float:
+    """The camera option ``name`` (a key of :data:`OPTION_RANGES`) checked against its range."""
+    lo, hi, unit, lo_open, hi_open = OPTION_RANGES[name]
+    return check_range(value, lo, hi, name, unit=unit, lo_open=lo_open, hi_open=hi_open)
+
+
+def check_options(options) -> None:
+    """ValueError naming the first camera option of ``options`` (a mapping) outside its range (None: the
+    default) or ``track`` not a bool; for a sweep's shots, checked when the shot is made."""
+    for name, value in options.items():
+        if name == "track" and not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"track must be True or False, got {value!r}")
+        if name in OPTION_RANGES and value is not None:
+            check_option(name, value)
+
+
 DEFAULT_FOV_DEG = 40.0
 DEFAULT_FILL = 0.6
 _Z = np.array([0.0, 0.0, 1.0])
@@ -281,12 +305,9 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
     if not isinstance(track, (bool, np.bool_)):
         raise ValueError(f"track must be True or False, got {track!r}")
     spec = VIEWS[view]
-    az = spec.azimuth_deg if azimuth_deg is None else check_range(azimuth_deg, -360.0, 360.0, "azimuth_deg",
-                                                                   unit="degrees")
-    el = spec.elevation_deg if elevation_deg is None else check_range(elevation_deg, -89.0, 89.0,
-                                                                       "elevation_deg", unit="degrees")
-    fov = check_range(fov_deg, 0.0, 180.0, "fov_deg", unit="degrees", lo_open=True, hi_open=True)
-    fill = check_range(fill, 0.0, 1.0, "fill", lo_open=True)
+    az = spec.azimuth_deg if azimuth_deg is None else check_option("azimuth_deg", azimuth_deg)
+    el = spec.elevation_deg if elevation_deg is None else check_option("elevation_deg", elevation_deg)
+    fov, fill = check_option("fov_deg", fov_deg), check_option("fill", fill)
     direction, height_m, walk_lo, walk_hi = _walk_framing(motion)[:4]
     frame = check_int(frame, 0, "frame", motion.n_frames - 1)
     eye_dir = _eye_direction(direction, az, el)
@@ -301,7 +322,7 @@ def view_camera(motion, frame: int, view: str, width: int, height: int, *, track
         return Camera(target + dist * eye_dir, target, _Z, fov, width, height, near_clip)
 
     if distance_m is not None:
-        return make(check_range(distance_m, 0.0, 1e5, "distance_m", unit="m", lo_open=True))
+        return make(check_option("distance_m", distance_m))
     tx = math.tan(math.radians(fov) / 2.0)
     ty = tx * height / width
     dist = height_m / (2.0 * fill * ty)

@@ -38,7 +38,7 @@ import numpy as np
 
 from walker.validation import check_int, check_range
 
-from .cameras import VIEWS, Camera
+from .cameras import VIEWS, Camera, check_options
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -106,6 +106,7 @@ class ViewShot:
             raise ValueError(f"options {sorted(opts)} only apply to a named view, not an explicit camera")
         if "track" in opts and not isinstance(opts["track"], bool):
             raise ValueError(f"track must be true or false, got {opts['track']!r}")
+        check_options(opts)
         object.__setattr__(self, "options", MappingProxyType(opts))
 
     def views(self, n: int) -> list[FrameView]:

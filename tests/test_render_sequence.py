@@ -739,7 +739,17 @@ def test_options_that_would_be_ignored_are_refused_as_on_the_command_line(motion
     assert not (tmp_path / "f").exists()
 
 
-def test_a_bad_option_in_a_later_shot_is_refused_before_the_first_frame(motion, tmp_path):
+def test_a_bad_option_in_a_later_shot_is_refused_before_the_first_frame(motion, tmp_path, monkeypatch):
+    """A shot's camera options are checked when it is made; and whatever a later shot's frames would fail on
+    is found before the first frame renders (FrameJobs describes the first and last frame of each shot)."""
+    with pytest.raises(ValueError, match="fov_deg must be in"):
+        ViewShot("45", frames=1, options={"fov_deg": 500})
+    from mitsuba_scenes import cameras
+
+    monkeypatch.setattr(cameras, "check_options", lambda options: None)  # as if the shot had not been checked
+    import mitsuba_scenes.sweeps as sweeps_module
+
+    monkeypatch.setattr(sweeps_module, "check_options", lambda options: None)
     sweep = Sweep((ViewShot("45", frames=1, options={"fov_deg": 40}), ViewShot("45", frames=1,
                                                                              options={"fov_deg": 500})))
     with pytest.raises(ValueError, match="fov_deg must be in"):

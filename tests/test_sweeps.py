@@ -206,3 +206,13 @@ def test_sweep_refuses_shots_that_are_not_a_sequence(bad):
 
     with pytest.raises(ValueError, match="shots must be a sequence of ViewShot / OrbitShot"):
         Sweep(bad)
+
+
+@pytest.mark.parametrize("options, match", [({"fov_deg": -5}, "fov_deg must be in"), ({"fill": 9}, "fill must be in"),
+                                            ({"distance_m": float("nan")}, "distance_m must be in"),
+                                            ({"azimuth_deg": "x"}, "azimuth_deg must be a number")])
+def test_a_shots_camera_options_are_checked_when_it_is_made(options, match):
+    from mitsuba_scenes.sweeps import ViewShot
+
+    with pytest.raises(ValueError, match=match):
+        ViewShot("45", options=options)

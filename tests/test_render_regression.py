@@ -424,8 +424,8 @@ def test_far_walk_matches_reference(mitsuba_variant, walk, tmp_path, view, which
 
 
 def _world_dict(mi, scene) -> dict:
-    """:func:`scene_dict_from`'s dict with every position in {W} instead of relative to the eye (as before
-    issue "Reliability" 6)."""
+    """:func:`scene_dict_from`'s dict with every position in {W} instead of relative to the eye (how it was built
+    in walker 0.1.0)."""
     from mitsuba_scenes.mitsuba import scene_dict_from, shape_ids
 
     d = scene_dict_from(scene)

@@ -13,6 +13,7 @@ allocate is checked first.
 
 from __future__ import annotations
 
+import os
 import stat
 from pathlib import Path
 
@@ -29,6 +30,8 @@ EXR_MAGIC = b"\x76\x2f\x31\x01"
 def checked_path(path) -> Path:
     """``path`` as a Path if it is a regular file that starts with the OpenEXR magic number; else
     FileNotFoundError, IsADirectoryError or ValueError naming it."""
+    if not isinstance(path, (str, os.PathLike)) or "\0" in os.fspath(path) or not str(os.fspath(path)).strip():
+        raise ValueError(f"path must name an EXR file, got {path!r}")
     path = Path(path)
     try:
         mode = path.stat().st_mode

@@ -57,8 +57,8 @@ def frame_filename(frame: int, n_frames: int, suffix: str = ".exr") -> str:
 def check_out_dir(out_dir) -> Path:
     """``out_dir`` as a Path if it is (or can be created as) a writable folder; ValueError for an empty or
     missing name, NotADirectoryError or PermissionError otherwise."""
-    if not isinstance(out_dir, (str, os.PathLike)):
-        raise ValueError(f"out_dir must be a folder name (str or Path), got {out_dir!r}")
+    if not isinstance(out_dir, (str, os.PathLike)) or "\0" in str(os.fspath(out_dir)):
+        raise ValueError(f"out_dir must be a folder name (str or Path, no NUL character), got {out_dir!r}")
     if not str(os.fspath(out_dir)).strip():
         raise ValueError("out_dir must name a folder, got an empty string (use '.' for the current folder)")
     out = Path(out_dir)

@@ -255,7 +255,14 @@ def describe(motion, frame: int, view="45", width: int = 640, height: int = 480,
         center, half = cameras.floor_extent(motion, dist)
         if options.get("floor_half_size_m") is not None:
             half = options["floor_half_size_m"]
-        floor_obj = Floor(half, center, options.get("floor_color", FLOOR_COLOR))
+        try:
+            floor_obj = Floor(half, center, options.get("floor_color", FLOOR_COLOR))
+        except ValueError as exc:  # Floor names its own fields: say which option gave them
+            text = str(exc)
+            for field, option in (("half_size_m", "floor_half_size_m"), ("color", "floor_color")):
+                if text.startswith(field + " "):
+                    raise ValueError(option + text[len(field):]) from None
+            raise
     elif "floor_color" in options or "floor_half_size_m" in options:
         raise ValueError("floor_color / floor_half_size_m given but floor=False")
     return FrameScene(

@@ -98,6 +98,8 @@ class ViewShot:
     def __post_init__(self):
         object.__setattr__(self, "view", _check_view(self.view, "view"))
         object.__setattr__(self, "frames", _frames(self.frames, "frames"))
+        if not isinstance(self.options, Mapping):
+            raise ValueError(f"options must be a mapping of camera options, got {type(self.options).__name__}")
         opts = dict(self.options)
         unknown = sorted(set(opts) - set(_VIEW_OPTIONS))
         if unknown:

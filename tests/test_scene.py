@@ -288,3 +288,25 @@ def test_frame_scene_refuses_scaled_rotations_and_bad_times_and_intensities():
     for bad in (True, 1e300, "grey"):
         with pytest.raises(ValueError, match="light_intensity must be an RGB triple"):
             dataclasses.replace(fs, light_intensity=bad)
+
+
+@pytest.mark.parametrize("kw, match", [({"floor_half_size_m": -1}, r"floor_half_size_m must be in \(0"),
+                                       ({"floor_color": "grey"}, "floor_color must be an RGB triple")])
+def test_floor_options_are_named_as_passed(kw, match):
+    import walker
+
+    with pytest.raises(ValueError, match=match):
+        describe(walker.walk(walker.HumanModel(), 1.3, 1, 4), 0, **kw)
+
+
+def test_names_with_a_nul_character_are_refused_naming_the_parameter(tmp_path):
+    import walker
+    from mitsuba_scenes.exr import read_exr
+    from mitsuba_scenes.render import render_sequence
+
+    with pytest.raises(ValueError, match="path must be a file name"):
+        walker.Motion.load("bad\0name")
+    with pytest.raises(ValueError, match="path must name an EXR file"):
+        read_exr("bad\0name")
+    with pytest.raises(ValueError, match="out_dir must be a folder name"):
+        render_sequence(walker.walk(walker.HumanModel(), 1.3, 1, 4), "bad\0dir")

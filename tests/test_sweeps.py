@@ -216,3 +216,10 @@ def test_a_shots_camera_options_are_checked_when_it_is_made(options, match):
 
     with pytest.raises(ValueError, match=match):
         ViewShot("45", options=options)
+
+
+def test_shot_options_must_be_a_mapping():
+    from mitsuba_scenes.sweeps import ViewShot
+
+    with pytest.raises(ValueError, match="options must be a mapping of camera options, got str"):
+        ViewShot("45", options="abc")

@@ -143,8 +143,8 @@ class Motion:
             or field (``missing key 'times'``, ``motion.times must be strictly increasing, ...``), for an
             empty, truncated or corrupt file, a file of another kind, a zip bomb, or a contract violation.
         """
-        if not isinstance(path, (str, os.PathLike)):  # an int would be read as a file descriptor
-            raise ValueError(f"path must be a file name (str or os.PathLike), got {type(path).__name__}")
+        if not isinstance(path, (str, os.PathLike)) or "\0" in str(os.fspath(path)) or not str(os.fspath(path)).strip():
+            raise ValueError(f"path must be a file name (str or os.PathLike), got {path!r}")  # an int: a descriptor
         with NpzReader(path, "walker.Motion") as npz:
             fields = _read_fields(npz)
         try:

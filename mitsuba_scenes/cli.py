@@ -280,17 +280,14 @@ def _frame_file_options(args) -> dict:
 
 
 def _check_out(out: Path) -> None:
-    """Fail early (before computing the walk) on an output folder that cannot be used."""
-    import os
+    """Fail early (before computing the walk) on an output folder that cannot be used
+    (``outputs.check_out_dir``, its message naming ``--out``)."""
+    from .outputs import check_out_dir
 
-    if os.path.lexists(out) and not out.is_dir():
-        raise NotADirectoryError(f"--out {str(out)!r} exists and is not a folder"
-                                 + (" (a link to nothing)" if out.is_symlink() and not out.exists() else ""))
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise PermissionError(f"--out {str(out)!r} is not writable")
+    try:
+        check_out_dir(out)
+    except (NotADirectoryError, PermissionError) as exc:
+        raise type(exc)(str(exc).replace("out_dir ", "--out ", 1)) from None
 
 
 def _cmd_sweep(args) -> int:

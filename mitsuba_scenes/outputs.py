@@ -62,8 +62,9 @@ def check_out_dir(out_dir) -> Path:
     if not str(os.fspath(out_dir)).strip():
         raise ValueError("out_dir must name a folder, got an empty string (use '.' for the current folder)")
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"out_dir {str(out)!r} exists and is not a folder")
+    if os.path.lexists(out) and not out.is_dir():
+        raise NotADirectoryError(f"out_dir {str(out)!r} exists and is not a folder"
+                                 + (" (a link to nothing)" if out.is_symlink() and not out.exists() else ""))
     probe = out
     while not probe.exists():
         probe = probe.parent

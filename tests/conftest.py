@@ -199,3 +199,21 @@ def synthetic_figure():
     ellipsoids of a standing figure about 1.75 m tall translating along ``heading_rad`` at ``speed`` m/s, the
     limbs swinging about the body y axis; only the Motion contract matters to the renderer."""
     return _synthetic_figure
+
+
+def _gif_durations(path) -> list[int]:
+    """Each frame's delay (ms) as stored in the GIF file at ``path`` (Pillow)."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        out = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            out.append(im.info["duration"])
+    return out
+
+
+@pytest.fixture
+def gif_durations():
+    """The function reading a GIF's per-frame delays, in ms."""
+    return _gif_durations

@@ -117,16 +117,6 @@ def test_gif_bad_input(tmp_path, kwargs, match):
     assert list(tmp_path.iterdir()) == []
 
 
-def _durations(path) -> list[int]:
-    """Each frame's delay (ms) as stored in the GIF file."""
-    with Image.open(path) as im:
-        out = []
-        for k in range(im.n_frames):
-            im.seek(k)
-            out.append(im.info["duration"])
-    return out
-
-
 def _distinct_frames(n, h=8, w=8):
     """n black frames with one white pixel, each in another place (Pillow merges identical neighbours)."""
     frames = np.zeros((n, h * w, 3), np.uint8)
@@ -134,20 +124,20 @@ def _distinct_frames(n, h=8, w=8):
     return list(frames.reshape(n, h, w, 3))
 
 
-def test_gif_durations_are_rounded_without_drift(tmp_path):
+def test_gif_durations_are_rounded_without_drift(tmp_path, gif_durations):
     """44 fps in 10 ms steps: 20 ms each played 12 % fast; error diffusion keeps every frame within 5 ms."""
     d = 1000.0 * 0.022738422853095  # the frame interval of a 25-samples-per-step walk at 1.3 m/s
     p = write_gif(tmp_path / "a.gif", _distinct_frames(60), durations_ms=[d] * 60)
-    got = _durations(p)
+    got = gif_durations(p)
     assert len(got) == 60 and set(got) == {20, 30} and all(g % 10 == 0 for g in got)
     starts = np.cumsum([0] + got)
     assert np.max(np.abs(starts - d * np.arange(61))) <= 5.0 + 1e-9
 
 
-def test_gif_fps_is_kept_on_average_and_floored_at_20_ms(tmp_path):
-    got = _durations(write_gif(tmp_path / "a.gif", _distinct_frames(30), fps=30))
+def test_gif_fps_is_kept_on_average_and_floored_at_20_ms(tmp_path, gif_durations):
+    got = gif_durations(write_gif(tmp_path / "a.gif", _distinct_frames(30), fps=30))
     assert set(got) == {30, 40} and sum(got) == 1000
-    assert _durations(write_gif(tmp_path / "b.gif", _distinct_frames(5), fps=100)) == [20] * 5
+    assert gif_durations(write_gif(tmp_path / "b.gif", _distinct_frames(5), fps=100)) == [20] * 5
 
 
 def test_gif_timing_drops_frames_denser_than_50_per_second():

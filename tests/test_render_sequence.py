@@ -354,19 +354,11 @@ def test_scene_dicts_are_built_for_loading_in_scalar_rgb(motion, caller_state):
 
 
 # --- sequence.gif plays in real time -----------------------------------------------------------------------------
-def _gif_durations(path) -> list[int]:
-    with Image.open(path) as im:
-        out = []
-        for k in range(im.n_frames):
-            im.seek(k)
-            out.append(im.info["duration"])
-    return out
 
-
-def _assert_real_time(path, times):
+def _assert_real_time(path, times, gif_durations):
     """The GIF's frames are the frames at ``times`` (s), each starting within 5 ms of its time; the last lasts
     as long as the one before it, so the total is the span plus one interval, within 10 ms."""
-    got = _gif_durations(path)
+    got = gif_durations(path)
     assert len(got) == len(times) and min(got) >= 20
     starts = np.cumsum([0] + got[:-1]) / 1000.0
     assert np.max(np.abs(starts - (times - times[0]))) <= 0.005 + 1e-9
@@ -374,7 +366,7 @@ def _assert_real_time(path, times):
     assert abs(sum(got) / 1000.0 - span) <= 0.010
 
 
-def test_gif_of_a_phase_uniform_walk_plays_in_real_time(tmp_path):
+def test_gif_of_a_phase_uniform_walk_plays_in_real_time(tmp_path, gif_durations):
     """Frames uniform in gait phase over a speed change: 17-24 ms apart, so every other frame is left out
     (34-48 ms apart) rather than shown for 20 ms."""
     import walker
@@ -384,19 +376,19 @@ def test_gif_of_a_phase_uniform_walk_plays_in_real_time(tmp_path):
     dt = np.diff(m.times)
     assert dt.min() < 0.02 and dt.max() > 1.3 * dt.min()  # not uniform in time, denser than 50 per second
     render_sequence(m, tmp_path, "side", 32, 24, workers=1, progress=False)
-    _assert_real_time(tmp_path / "sequence.gif", m.times[::2])
+    _assert_real_time(tmp_path / "sequence.gif", m.times[::2], gif_durations)
 
 
-def test_gif_of_a_frame_stride_plays_in_real_time(motion, tmp_path):
+def test_gif_of_a_frame_stride_plays_in_real_time(motion, tmp_path, gif_durations):
     frames = range(0, motion.n_frames, 4)
     render_sequence(motion, tmp_path, "45", 32, 24, frames=frames, workers=1, progress=False)
-    _assert_real_time(tmp_path / "sequence.gif", motion.times[list(frames)])
+    _assert_real_time(tmp_path / "sequence.gif", motion.times[list(frames)], gif_durations)
 
 
-def test_gif_of_a_long_sequence_keeps_every_kth_frame_in_real_time(motion, tmp_path, monkeypatch):
+def test_gif_of_a_long_sequence_keeps_every_kth_frame_in_real_time(motion, tmp_path, monkeypatch, gif_durations):
     monkeypatch.setattr(render_mod, "GIF_MAX_FRAMES", 7)
     render_sequence(motion, tmp_path, "45", 32, 24, workers=1, progress=False)  # 26 frames: every 4th
-    _assert_real_time(tmp_path / "sequence.gif", motion.times[::4])
+    _assert_real_time(tmp_path / "sequence.gif", motion.times[::4], gif_durations)
 
 
 def test_gif_timing_of_a_long_walk_with_the_real_limit():
@@ -410,10 +402,10 @@ def test_gif_timing_of_a_long_walk_with_the_real_limit():
     assert sum(durations[:-1]) == pytest.approx(1000 * (m.times[idx[::step][-1]] - m.times[0]))
 
 
-def test_gif_fps_overrides_and_frames_out_of_order(motion, tmp_path):
+def test_gif_fps_overrides_and_frames_out_of_order(motion, tmp_path, gif_durations):
     render_sequence(motion, tmp_path / "a", "45", 16, 12, frames=[0, 1, 2, 3], workers=1, progress=False,
                     gif_fps=30)
-    got = _gif_durations(tmp_path / "a" / "sequence.gif")
+    got = gif_durations(tmp_path / "a" / "sequence.gif")
     assert len(got) == 4 and set(got) <= {30, 40} and abs(sum(got) - 4000 / 30) <= 5
     step, durations = render_mod._gif_timing(motion, [3, 0, 1], None)  # no time order: the median interval
     dt = 1000 * float(np.median(np.diff(motion.times)))

@@ -32,7 +32,7 @@ import numpy as np
 from ._geometry import axis_rotations
 from .validation import check_range, check_shape
 from .files import write_atomic
-from .skeleton import PARENTS, SEGMENTS
+from .skeleton import PARENTS, SEGMENTS, require_motion
 
 __all__ = ["EULER_ORDERS", "UNITS", "matrices_from_euler", "euler_from_matrices", "joint_positions",
            "bvh_text", "write_bvh"]
@@ -52,15 +52,6 @@ _DECIMALS = 9
 #: Below this |cos(middle angle)| the decomposition is treated as gimbal-locked (last angle set to 0).
 _LOCK_EPS = 1e-12
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
-
-
-def _require_motion(motion):
-    """``walker.motion.require_motion`` without importing walker.motion (which imports this module and
-    ``walker.usd``): isinstance(motion, walker.Motion) read off the class's MRO."""
-    if not any(c.__name__ == "Motion" and c.__module__ == "walker.motion" for c in type(motion).__mro__):
-        raise ValueError(f"motion must be a walker.Motion (walker.walk(...) or walker.Motion.load(path)), got "
-                         f"{type(motion).__name__}")
-    return motion
 
 
 def _check_order(order: str, name: str = "euler_order") -> str:
@@ -237,7 +228,7 @@ def bvh_text(motion, *, unit: str = "m", up: str = "y", euler_order: str = "auto
         Bad option; anchors missing; non-uniform times; rotations not proper rotations; a joint offset not
         constant in its parent's frame within 1e-6 m (a non-rigid skeleton).
     """
-    auto, euler_order, parents = _check_options(_require_motion(motion), unit, up, euler_order, parents)
+    auto, euler_order, parents = _check_options(require_motion(motion), unit, up, euler_order, parents)
     root, children = _tree(parents, len(motion.segments))
     dt = _frame_time(motion.times, frame_time_s)
     R = _proper_rotations(motion)
@@ -367,6 +358,6 @@ def write_bvh(motion, path, *, overwrite: bool = False, unit: str = "m", up: str
     FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError
         As ``walker.files.check_target``.
     """
-    text = bvh_text(_require_motion(motion), unit=unit, up=up, euler_order=euler_order, parents=parents,
+    text = bvh_text(require_motion(motion), unit=unit, up=up, euler_order=euler_order, parents=parents,
                     frame_time_s=frame_time_s)
     return write_atomic(path, lambda f: f.write(text.encode("ascii")), overwrite=overwrite)

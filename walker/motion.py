@@ -18,7 +18,7 @@ from ._contract import JOINT_SIZES, SIDES, check_motion
 from ._npz import MAX_TOTAL_BYTES, NpzReader
 from .bvh import write_bvh
 from .files import write_atomic
-from .skeleton import JOINT_GROUPS, PARENTS, SEGMENTS
+from .skeleton import JOINT_GROUPS, PARENTS, SEGMENTS, require_motion
 from .usd import write_usd
 
 __all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "Motion", "require_motion"]
@@ -183,15 +183,6 @@ _MAX_JSON_DEPTH = 32
 #: The kinds of dtype each member may hold: real numbers, integers, bools, strings.
 _REAL, _INT, _BOOL, _TEXT = "fiu", "iu", "b", "U"
 _KINDS = {_REAL: "real numbers (a float or integer dtype)", _INT: "integers", _BOOL: "bools", _TEXT: "text"}
-
-
-def require_motion(motion, name: str = "motion") -> "Motion":
-    """``motion`` if it is a :class:`Motion`; ValueError naming ``name`` otherwise (not an AttributeError from
-    deep inside the caller)."""
-    if not isinstance(motion, Motion):
-        raise ValueError(f"{name} must be a walker.Motion (walker.walk(...) or walker.Motion.load(path)), got "
-                         f"{type(motion).__name__}")
-    return motion
 
 
 def _meta_to_json(meta: Mapping[str, object]) -> str:

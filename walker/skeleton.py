@@ -6,7 +6,7 @@ Shared by the model (``walker.body``), the motion container (``walker.motion``) 
 
 from __future__ import annotations
 
-__all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS"]
+__all__ = ["SEGMENTS", "PARENTS", "JOINT_GROUPS", "require_motion"]
 
 #: The 16 ellipsoids of Section 5, in array order.
 SEGMENTS: tuple[str, ...] = (
@@ -28,3 +28,13 @@ PARENTS: tuple[int, ...] = (
 
 #: Keys of ``Motion.joints``: the six subsystems of Section 3.1.
 JOINT_GROUPS: tuple[str, ...] = ("right_leg", "left_leg", "right_arm", "left_arm", "body", "head")
+
+
+def require_motion(motion, name: str = "motion"):
+    """``motion`` if it is a ``walker.Motion``; ValueError naming ``name`` otherwise (not an AttributeError from
+    deep inside the caller). Read off the class's MRO, so that the exports ``walker.motion`` imports can check
+    without importing it back."""
+    if not any(c.__name__ == "Motion" and c.__module__ == "walker.motion" for c in type(motion).__mro__):
+        raise ValueError(f"{name} must be a walker.Motion (walker.walk(...) or walker.Motion.load(path)), got "
+                         f"{type(motion).__name__}")
+    return motion

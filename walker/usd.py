@@ -39,7 +39,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .bvh import _require_motion
+from .skeleton import require_motion
 from .files import check_target, write_atomic
 from .validation import as_float_array, check_bool, check_int, check_range, check_vector3
 
@@ -237,7 +237,7 @@ def usd_stage(motion, *, up: str = "z", floor: bool = True, camera=None, colors=
     ImportError
         ``pxr`` is missing (``pip install "walker[usd]"``).
     """
-    _require_motion(motion)
+    require_motion(motion)
     C, axis = _check_up(up)
     floor = check_bool(floor, "floor")
     if file_format not in FORMATS.values():
@@ -362,7 +362,7 @@ def write_usd(motion, path, *, overwrite: bool = False, up: str = "z", floor: bo
     ImportError
         ``pxr`` is missing (``pip install "walker[usd]"``).
     """
-    _require_motion(motion)
+    require_motion(motion)
     file_format = _file_format(path)
     _check_up(up)
     check_bool(floor, "floor")

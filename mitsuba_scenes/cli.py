@@ -3,6 +3,7 @@
     walker render --speed 1.3 --steps 4 --view 45 --size 640x480 --out frames/
     walker render --from-standing --view side --fixed --out frames/
     walker sweep shots.toml --out sweep/
+    walker batch jobs.toml --out dataset/ [--dask-local 2 | --scheduler tcp://host:8786]
     walker plot --out joint_profiles.png
     walker plot --clinical --out clinical.png
     walker export --bvh walk.bvh --csv angles.csv
@@ -19,6 +20,7 @@ import sys
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from .cli_cluster import add_batch_parser, add_cluster_args, check_cluster_args, cluster_executor, cmd_batch
 from .cli_walk import add_motion_args, make_motion, parse_frames
 
 __all__ = ["main", "build_parser", "parse_size"]
@@ -44,7 +46,7 @@ class _Parser(argparse.ArgumentParser):
 
     def parse_args(self, args=None, namespace=None):
         parsed = super().parse_args(args, namespace)
-        for flag in ("out", "bvh", "csv", "usd", "motion", "shots"):
+        for flag in ("out", "bvh", "csv", "usd", "motion", "shots", "jobs"):
             value = getattr(parsed, flag, None)
             if isinstance(value, str):
                 try:
@@ -103,6 +105,7 @@ def _add_render_args(p: argparse.ArgumentParser, out_default: str) -> None:
     g.add_argument("--png", action="store_true", help="also write an 8-bit sRGB RGBA PNG per frame "
                    "(frame_0000.png ...)")
     g.add_argument("--no-exr", action="store_true", help="with --png: PNG frames only, no EXR")
+    add_cluster_args(p)
     _add_output_args(p)
 
 
@@ -125,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="walker", description="Walk a kinematic human model (Emiris et al.) and render it "
                      "with Mitsuba 3.", epilog="Run 'walker COMMAND --help' for a command's options.")
     parser.add_argument("--version", action="version", version=_version())
-    sub = parser.add_subparsers(dest="command", metavar="{render,sweep,plot,export}", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="{render,sweep,batch,plot,export}", parser_class=_Parser)
 
     p = sub.add_parser("render", help="render a walk to EXR frames and previews",
                        description="Render a walk (straight, along --waypoints, or a saved --motion) to EXR "
@@ -144,6 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("shots", help="sweep TOML file, or a built-in sweep name (45, side)")
     add_motion_args(p)
     _add_render_args(p, "sweep")
+
+    add_batch_parser(sub)
 
     p = sub.add_parser("plot", help="plot joint-angle profiles over a gait cycle (needs matplotlib)",
                        description="Plot joint-angle profiles over one gait cycle (like the paper's Figures 9 "
@@ -227,10 +232,13 @@ def _cmd_render(args, sweep=None) -> int:
         raise ValueError("--out must name a folder, got an empty string")
     _check_out(Path(args.out))
     files_opts = _frame_file_options(args)
+    check_cluster_args(args)
     motion = make_motion(args, min_frames=sweep.fixed_frames + 1 if sweep is not None else 1)
     frames = parse_frames(getattr(args, "frames", None), motion.n_frames)
     args.workers = _fit_workers(args, width, height)
-    with _os_errors("--out", args.out):
+    with cluster_executor(args) as executor, _os_errors("--out", args.out):
+        if executor is not None:
+            options.update(executor=executor, write_on=args.write_on)
         files = render_sequence(motion, Path(args.out), view, width, height, frames, workers=args.workers,
                                 depth=args.depth, segment_ids=args.segment_ids, overwrite=args.overwrite,
                                 preview=not args.no_preview, progress=not (args.no_progress or args.quiet),
@@ -402,7 +410,7 @@ class _OutputError(Exception):
     """An output could not be written (disk full, a special file system...): one line, exit 2."""
 
 
-_COMMANDS = {"render": _cmd_render, "sweep": _cmd_sweep, "plot": _cmd_plot, "export": _cmd_export}
+_COMMANDS = {"render": _cmd_render, "sweep": _cmd_sweep, "batch": cmd_batch, "plot": _cmd_plot, "export": _cmd_export}
 
 #: Exceptions that mean bad input or environment: one line on stderr, exit code 2.
 _USER_ERRORS = (_UsageError, _OutputError, ValueError, FileExistsError, FileNotFoundError, NotADirectoryError,
@@ -426,6 +434,8 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
+    from .executors import FrameFailedError
+
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -445,6 +455,12 @@ def _main(argv) -> int:
                                          "same command again to resume")
         print(f"walker: interrupted{where}", file=sys.stderr)
         return 130
+    except FrameFailedError as exc:  # a cluster's frame failed twice: which, where, and what the job kept
+        kept = getattr(exc, "frames_kept", None)
+        where = "" if not kept else (f"; {kept} of {exc.frames_total} frames kept in {exc.out_dir}/, run the same "
+                                     "command again to resume")
+        print(f"walker: error: {exc}{where}", file=sys.stderr)
+        return 1
     except (MemoryError, BrokenProcessPool) as exc:
         print(f"walker: error: rendering failed ({type(exc).__name__}: a worker ran out of memory or died); "
               "try a smaller --size or --workers 1", file=sys.stderr)

@@ -16,7 +16,7 @@ from .cameras import Camera
 from .exr import camera_attributes, check_far_depth, frames_per_second
 from .scene import FrameScene, describe
 
-__all__ = ["FrameJob", "FrameResult", "FrameJobs", "check_sizes", "GIF_MAX_WIDTH"]
+__all__ = ["FrameJob", "FrameResult", "FrameJobs", "check_sizes", "GIF_MAX_WIDTH", "frame_scene"]
 
 #: Largest width of the GIF frames: wider frames are box-averaged by an integer factor (aspect kept), so
 #: the animation stays small and quick to encode.
@@ -98,9 +98,7 @@ class FrameJobs(Sequence):
         return len(self._idx)
 
     def _scene(self, k: int) -> FrameScene:
-        v, opts, label = self._per_frame[k]
-        fs = describe(self._motion, self._idx[k], v, *self._size, self._floor, **{**self._options, **opts})
-        return fs if label is None else dataclasses.replace(fs, view=label)
+        return frame_scene(self._motion, self._idx[k], self._per_frame[k], *self._size, self._floor, self._options)
 
     def light(self, k: int, scene: FrameScene | None = None, attributes: dict | None = None) -> FrameJob:
         depth, segment_ids, overwrite, compression, half, far_depth, cryptomatte, layout = self._flags
@@ -132,6 +130,14 @@ class _Subset(Sequence):
 
     def __getitem__(self, i):
         return [self[j] for j in range(*i.indices(len(self)))] if isinstance(i, slice) else self._jobs[self._ks[i]]
+
+
+def frame_scene(motion, frame: int, per_frame: tuple, width: int, height: int, floor: bool, options: dict) -> FrameScene:
+    """The scene of motion frame ``frame`` as a render describes it: ``per_frame`` is its (view, shot options,
+    label) from ``outputs.resolve_frames``; ``options`` the render's ``scene.describe`` options."""
+    view, opts, label = per_frame
+    fs = describe(motion, frame, view, width, height, floor, **{**options, **opts})
+    return fs if label is None else dataclasses.replace(fs, view=label)
 
 
 def _shot_ends(per_frame) -> list[int]:

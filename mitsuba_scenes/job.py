@@ -383,6 +383,7 @@ class Job:
         try:
             if exc is None:
                 if self._writes:
+                    self._remove_temporaries(os.listdir(self.out))  # e.g. of a cluster worker killed mid-frame
                     self._write("complete", total)
                 return False
             done = self._after_failure(isinstance(exc, KeyboardInterrupt))

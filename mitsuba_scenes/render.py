@@ -28,9 +28,10 @@ import numpy as np
 
 from walker.validation import check_int
 
-from . import _spawn
+from . import _spawn, worker
 from ._spawn import MainGuardError
-from .exr import expected_frame_bytes, write_exr
+from .executors import FrameFailedError
+from .exr import expected_frame_bytes
 from .frame_jobs import GIF_MAX_WIDTH, FrameJobs
 from .frame_jobs import FrameJob as _Job
 from .frame_jobs import FrameResult as _Result
@@ -45,7 +46,7 @@ from .strobe import held_frames, strobe_frames, strobe_scene, strobe_view
 from .sweeps import load_sweep
 
 __all__ = ["render_sequence", "strobe_scene", "frame_filename", "PREVIEW_NAMES", "GIF_MAX_WIDTH", "GIF_MAX_FRAMES",
-           "default_workers", "aux_channels", "MainGuardError"]
+           "default_workers", "aux_channels", "MainGuardError", "FrameFailedError"]
 
 
 #: Most frames in the GIF: longer sequences keep every k-th frame (each shown until the next one's time, so the
@@ -72,37 +73,7 @@ def default_workers(n_frames: int, width: int, height: int) -> int:
     return _spawn.fitting_workers(min(cores, n_frames), width, height, extra_channels=True)[0]  # and the memory
 
 
-def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
-    """Exact depth and segment-id channels of ``scene`` from the analytic NumPy tracer.
-
-    Why not Mitsuba: at 640x480 on the 2-core machine (bench/render.py) the ``aov`` integrator
-    (direct + depth + shape_index) took 395-465 ms per frame against 55 ms for the direct render alone
-    (it runs the inner integrator twice and allocates per sample, src/integrators/aov.cpp), and the ``depth`` integrator
-    gives no ids (22-48 ms, depth from the near plane). ``reference.hits`` gives both exactly (float64,
-    ray-ellipsoid in closed form; silhouettes match Mitsuba's, tests/test_render_regression.py) in
-    35-65 ms, plus ~10 ms here for the conversion.
-
-    Returns a dict with ``depth`` (H, W) float32 metres along the camera's optical axis from the eye
-    (inf where no surface is hit) and/or ``segment_id`` (H, W) uint32: 0 = background, k + 1 =
-    ``scene.names[k]``, N + 1 = floor.
-    """
-    from . import reference
-
-    out = {}
-    if not (depth or segment_ids):
-        return out
-    distance, ids = reference.hits(scene)  # primary hits only: no shading, no shadow rays
-    if depth:
-        cam = scene.camera
-        tx, ty = cam.tan_half_fov()
-        # cosine to the optical axis of the pixel-centre ray d = normalize(f + x r + y v): 1 / sqrt(1 + x^2 + y^2)
-        x = (2.0 * (np.arange(cam.width) + 0.5) / cam.width - 1.0) * tx
-        y = (1.0 - 2.0 * (np.arange(cam.height) + 0.5) / cam.height) * ty
-        cos = 1.0 / np.sqrt(1.0 + x[None, :] ** 2 + y[:, None] ** 2)
-        out["depth"] = np.where(np.isfinite(distance), distance * cos, np.inf).astype(np.float32)
-    if segment_ids:
-        out["segment_id"] = (ids.astype(np.int64) + 1).astype(np.uint32)
-    return out
+aux_channels = worker.aux_channels  # public here too (bench/render.py, ground_truth's tests)
 
 
 def _init_worker(parent: int | None = None) -> None:
@@ -110,56 +81,7 @@ def _init_worker(parent: int | None = None) -> None:
     (``_spawn.init_worker``); then the scalar_rgb variant and one drjit thread per worker process, so the workers
     do not oversubscribe the cores (drjit sizes its thread pool from the core count, not OMP_NUM_THREADS)."""
     _spawn.init_worker(parent)
-    import drjit as dr
-
-    from .mitsuba import ensure_variant
-
-    ensure_variant()
-    dr.set_thread_count(1)
-
-
-def _box_downscale(rgb: np.ndarray, factor: int) -> np.ndarray:
-    """Average ``factor`` x ``factor`` pixel blocks of a linear (H, W, 3) image (the ragged edge is cropped)."""
-    if factor == 1:
-        return rgb
-    h, w = rgb.shape[0] // factor, rgb.shape[1] // factor
-    acc = np.zeros((h, w, 3), dtype=np.float32)
-    for dy in range(factor):  # strided sums: ~5x faster than reshape(...).mean() here
-        for dx in range(factor):
-            acc += rgb[dy:h * factor:factor, dx:w * factor:factor]
-    return acc * np.float32(1.0 / (factor * factor))
-
-
-def _render_job(job: _Job) -> _Result:
-    from .mitsuba import render_frame
-
-    t0 = time.perf_counter()
-    rgba = render_frame(job.scene, alpha=True)  # R, G, B bit-identical to an RGB film; A = ray hit 1 / miss 0
-    rgb = rgba[..., :3]
-    t1 = time.perf_counter()
-    aux = aux_channels(job.scene, job.depth, job.segment_ids or job.cryptomatte)
-    t2 = time.perf_counter()
-    ids = aux.get("segment_id")
-    names = [*job.scene.names, *(["floor"] if job.scene.floor is not None else [])]
-    new_exr = job.exr and not os.path.lexists(job.path)
-    if job.exr:
-        write_exr(job.path, rgba, depth=aux.get("depth"), segment_id=ids if job.segment_ids else None,
-                  cryptomatte=(ids, names) if job.cryptomatte else None, attributes=job.attributes,
-                  overwrite=job.overwrite, compression=job.compression, half=job.half, far_depth=job.far_depth,
-                  layout=job.layout)
-    if job.png_path is not None:
-        try:
-            write_png(job.png_path, rgba, overwrite=job.overwrite)
-        except BaseException:
-            if new_exr:  # the frame is one unit: no EXR this call created stays without its PNG
-                Path(job.path).unlink(missing_ok=True)
-            raise
-    t3 = time.perf_counter()
-    full = to_srgb8(rgb) if job.keep_full else None
-    thumb = None if job.thumb_factor is None else to_srgb8(_box_downscale(rgb, job.thumb_factor))
-    t4 = time.perf_counter()
-    return _Result(job.path if job.exr else None, thumb, full,
-                   {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3}, job.png_path)
+    worker.prepare_worker()
 
 
 def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, bar) -> np.ndarray | None:
@@ -187,15 +109,15 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
             new = set()
             with _spawn.deferred_signals():  # a signal here waits until the submitted jobs are recorded
                 for k in itertools.islice(queue, count):
-                    fut = pool.submit(_render_job, jobs[k])
+                    fut = pool.submit(worker.render_job, jobs[k])
                     futures[fut] = k
                     new.add(fut)
             return new
 
         try:
-            active = submit(POOL_QUEUE_PER_WORKER * workers)  # the workers start on the first ones
-            with _spawn.deferred_signals():
-                strobe_future = pool.submit(_render_strobe, strobe) if strobe is not None else None
+            with _spawn.deferred_signals():  # the longest task first: it does not end the job on one worker
+                strobe_future = pool.submit(worker.render_strobe, strobe) if strobe is not None else None
+            active = submit(POOL_QUEUE_PER_WORKER * workers)
             while active:
                 done, active = wait(active, return_when=FIRST_COMPLETED)
                 for fut in done:
@@ -216,19 +138,13 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
             pool.shutdown(wait=True)
 
 
-def _render_strobe(scene: FrameScene) -> np.ndarray:
-    from .mitsuba import render_frame
-
-    return render_frame(scene)
-
-
 def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 480, frames=None, *,
                     workers: int | None = None, depth: bool = False, segment_ids: bool = False,
                     overwrite: bool = False, preview: bool = True, progress: bool = True, floor: bool = True,
                     strobe_poses: int = 6, gif_fps: float | None = None, compression: str = "zip", half: bool = False,
                     far_depth: float | None = None, cryptomatte: bool = False, layout: str = "standard",
                     owner: str | None = None, exr: bool = True, png: bool = False, timings: dict | None = None,
-                    **options) -> list[Path]:
+                    executor=None, write_on: str = "workers", **options) -> list[Path]:
     """Render frames of ``motion`` to RGBA EXR files in ``out_dir`` (created if missing), plus previews, as a
     job that resumes (``mitsuba_scenes.job``: the manifest ``walker_job.json`` and the lock ``walker_job.lock``).
 
@@ -240,13 +156,16 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     width, height : image size in pixels, in [1, 16384].
     frames : motion frame indices to render (distinct); None = every frame (a sweep: as many as it covers).
     workers : processes: None picks the fastest here (``default_workers``), 1 renders in this process, N a spawn pool.
+    executor, write_on : instead a ``dask.distributed.Client`` or ``concurrent.futures.Executor`` (``executors``);
+        its workers write into ``out_dir`` ("workers": a shared folder) or send the bytes here ("client").
     depth, segment_ids : add the 'depth.Z' (float32 metres along the optical axis, inf = no hit) and
         'IndexOB.X' (uint32: 0 background, k + 1 segment k, N + 1 floor) channels, from the analytic tracer.
     overwrite : replace another job's files and existing files at this job's names; otherwise they raise
         FileExistsError before rendering. The same job again (same walk, view, size, frames and options)
         resumes either way: its complete frames are kept, the rest rendered.
     preview : also write ``preview.png``, ``sequence.gif`` and ``strobe.png`` (``PREVIEW_NAMES``).
-    progress, floor : show a tqdm progress bar (on stderr); include the floor plane (else alpha is the figure's).
+    progress, floor : a tqdm progress bar on stderr (or frames counted on this object's ``update(n)``, e.g. one
+        tqdm over many calls); include the floor plane (else alpha is the figure's).
     strobe_poses : poses in the stroboscopic still, >= 1.
     gif_fps : None: the GIF plays in real time (the motion's frame times in 10 ms steps without drift; every k-th
         frame kept so they are >= 20 ms apart and <= ``GIF_MAX_FRAMES``); a number: its frame rate (<= 50).
@@ -271,6 +190,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     """
     t_start = time.perf_counter()
     _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports it
+    bar, progress = (progress, True) if hasattr(progress, "update") else (None, progress)  # a bar of ``batch``
     check_arguments(motion, timings, depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview,
                     progress=progress, floor=floor, exr=exr, png=png, half=half, cryptomatte=cryptomatte)
     view = load_sweep(view) if isinstance(view, Path) else view
@@ -279,28 +199,36 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
                                                           depth=depth, exr=exr, **exr_opts)
     out = check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
-    workers = None if workers is None else check_int(workers, 1, "workers", 64)
+    workers, remote = _where(workers, executor, write_on)
     paths, previews = plan_outputs(out, motion, idx, preview, exr, png)
     gif_step, gif_durations = _gif_timing(motion, idx, gif_fps)
     jobs = FrameJobs(motion, idx, per_frame, paths, width, height, floor, options, gif_step, depth=depth,
                       segment_ids=segment_ids, overwrite=overwrite, compression=compression, preview=preview,
                       **exr_opts)
     width, height = jobs.width, jobs.height
-    strobe = None
-    if preview:
-        strobe = strobe_scene(motion, strobe_frames(idx, strobe_poses, held_frames(motion, idx)), strobe_view(view),
-                              width, height, floor, **options)
+    strobe = None if not preview else strobe_scene(motion, strobe_frames(idx, strobe_poses, held_frames(motion, idx)),
+                                                   strobe_view(view), width, height, floor, **options)
     t_describe = time.perf_counter()
-
     settings = {"strobe_poses": strobe_poses, "gif_fps": gif_fps, "gif_max_frames": GIF_MAX_FRAMES} if preview else None
     with _open_job(out, motion, view, idx, jobs, previews, overwrite, settings, floor=floor, exr=exr, png=png,
                    options=options, exr_options=dict(depth=depth, segment_ids=segment_ids, compression=compression,
                                                      **exr_opts)) as job:
-        results, written, t_render, workers = _execute(jobs, job, strobe, workers, progress, f"render {out}", previews,
-                                                       (gif_step, gif_durations))
+        results, written, t_render, workers = _execute(jobs, job, strobe, workers, progress if bar is None else bar,
+                                                       f"render {out}", previews, (gif_step, gif_durations), remote)
     if timings is not None:
         _fill_timings(timings, results, workers, t_start, t_describe, t_render, len(job.kept))
     return job.files(written)
+
+
+def _where(workers, executor, write_on: str):
+    """(``workers`` checked, the ``executors.Remote`` of ``executor`` or None), ``write_on`` checked."""
+    from . import executors
+
+    workers = None if workers is None else check_int(workers, 1, "workers", 64)
+    if executor is not None and workers is not None:
+        raise ValueError(f"pass workers (a local pool) or executor, not both (got workers={workers})")
+    executors.check_write_on(write_on)
+    return workers, None if executor is None else executors.remote(executor, write_on)
 
 
 def _size_note(n_frames: int, width: int, height: int, depth: bool, segment_ids: bool, compression: str,
@@ -319,13 +247,17 @@ def _open_job(out, motion, view, idx, jobs, previews, overwrite, settings, **ide
                frame_digits(motion.n_frames), files, previews, overwrite=overwrite, preview_settings=settings)
 
 
-def _execute(jobs, job, strobe, workers, progress, label, previews, gif):
-    """Render the job's pending frames (``workers``: None picks) and, if the job needs them, the previews:
+def _execute(jobs, job, strobe, workers, progress, label, previews, gif, remote=None):
+    """Render the job's pending frames (``workers``: None picks; or on ``remote``, an ``executors.Remote``)
+    and, if the job needs them, the previews:
     (every frame's result, preview files written, time the frames were done, workers used). Kept frames feed
     the previews from their files. On any failure or interruption the finished frames stay; ``job.Job``
     removes temporaries and records them."""
     n, first = len(job.pending), jobs.light(0)
-    workers = (default_workers(n, jobs.width, jobs.height) if workers is None else workers) if n else 1
+    if remote is not None:
+        workers = remote.slots
+    else:
+        workers = (default_workers(n, jobs.width, jobs.height) if workers is None else workers) if n else 1
     label += (f" ({len(job.kept)} kept)" if job.kept else "") + (_size_note(
         n, jobs.width, jobs.height, first.depth, first.segment_ids, first.compression,
         {"half": first.half, "cryptomatte": first.cryptomatte}) if first.exr else "")
@@ -337,7 +269,8 @@ def _execute(jobs, job, strobe, workers, progress, label, previews, gif):
     strobe_rgb = None
     try:
         if todo or strobe is not None:
-            strobe_rgb = _run(jobs.subset(job.pending), strobe, workers, todo, progress and n > 0, label)
+            strobe_rgb = _run(jobs.subset(job.pending), strobe, remote or workers, todo, progress if n else False,
+                              label)
     finally:
         for k, r in zip(job.pending, todo):
             results[k] = r
@@ -355,7 +288,7 @@ def _kept_result(job: _Job, previews: bool) -> _Result:
     if previews and (job.thumb_factor is not None or job.keep_full):
         rgb = stored_rgb(job.path if job.exr else None, job.png_path)
         full = to_srgb8(rgb) if job.keep_full else None
-        thumb = None if job.thumb_factor is None else to_srgb8(_box_downscale(rgb, job.thumb_factor))
+        thumb = None if job.thumb_factor is None else to_srgb8(worker.box_downscale(rgb, job.thumb_factor))
     return _Result(job.path if job.exr else None, thumb, full, {}, job.png_path)
 
 
@@ -369,36 +302,43 @@ def _gif_timing(motion, idx: list[int], gif_fps: float | None) -> tuple[int, lis
     return gif_timing(times, max_frames=GIF_MAX_FRAMES, fps=gif_fps)
 
 
-def _run(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, progress: bool,
+def _run(jobs: list[_Job], strobe: FrameScene | None, workers, results: list, progress: bool,
          label: str) -> np.ndarray | None:
-    """Render ``jobs`` (filling ``results`` in place) and the strobe scene, in this process or a pool, with
-    an optional progress bar; return the strobe image (or None). In this process, the caller's Mitsuba
-    variant and log level are restored afterwards."""
-    bar = None
-    if progress:
+    """Render ``jobs`` (filling ``results`` in place) and the strobe scene, in this process, a pool of
+    ``workers`` processes or on an ``executors.Remote``, with an optional progress bar; return the strobe image
+    (or None). In this process, the caller's Mitsuba variant and log level are restored afterwards."""
+    from .mitsuba import variant_scope
+
+    bar, own_bar = (progress, False) if hasattr(progress, "update") else (None, bool(progress))
+    if own_bar:
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), unit="frame", desc=label, leave=True)
     try:
+        if not isinstance(workers, int):
+            from .executors import run_executor
+
+            if not workers.in_process:  # no Mitsuba here: sequences may run side by side in threads (``batch``)
+                return run_executor(jobs, strobe, workers, results, bar)
+            with variant_scope():  # an executor of threads renders in this process
+                return run_executor(jobs, strobe, workers, results, bar)
         if workers > 1:
             return _run_pool(jobs, strobe, workers, results, bar)
         import OpenEXR
-
-        from .mitsuba import variant_scope
 
         exr_threads = OpenEXR.global_thread_count()
         OpenEXR.set_global_thread_count(os.cpu_count() or 1)  # ZIP-compress line blocks in parallel
         try:
             with variant_scope():  # one switch for the whole sequence, not one per frame
                 for k, job in enumerate(jobs):
-                    results[k] = _render_job(job)
+                    results[k] = worker.render_job(job)
                     if bar is not None:
                         bar.update(1)
-                return None if strobe is None else _render_strobe(strobe)
+                return None if strobe is None else worker.render_strobe(strobe)
         finally:
             OpenEXR.set_global_thread_count(exr_threads)
     finally:
-        if bar is not None:
+        if own_bar:
             bar.close()
 
 

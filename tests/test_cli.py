@@ -505,9 +505,9 @@ def test_overwrite_never_replaces_a_device_node(tmp_path, capsys):
 
 @pytest.mark.render
 def test_ctrl_c_keeps_the_finished_frames_and_the_same_command_resumes(tmp_path, capsys, monkeypatch):
-    import mitsuba_scenes.render as render_mod
+    import mitsuba_scenes.worker as worker_mod
 
-    real, calls, stop_at = render_mod._render_job, [], [3]
+    real, calls, stop_at = worker_mod.render_job, [], [3]
 
     def interrupted_at_the_third(job):
         calls.append(job.path)
@@ -515,7 +515,7 @@ def test_ctrl_c_keeps_the_finished_frames_and_the_same_command_resumes(tmp_path,
             raise KeyboardInterrupt
         return real(job)
 
-    monkeypatch.setattr(render_mod, "_render_job", interrupted_at_the_third)
+    monkeypatch.setattr(worker_mod, "render_job", interrupted_at_the_third)
     out = tmp_path / "frames"
     argv = ["render", *TINY, "--out", str(out)]
     assert main(argv) == 130

@@ -67,7 +67,7 @@ class _Calls:
 @pytest.fixture
 def calls(monkeypatch):
     c = _Calls()
-    real = render_mod._render_job
+    real = render_mod.worker.render_job
 
     def counted(job):
         c.names.append(Path(job.path).name)
@@ -75,7 +75,7 @@ def calls(monkeypatch):
             raise c.error("simulated")
         return real(job)
 
-    monkeypatch.setattr(render_mod, "_render_job", counted)
+    monkeypatch.setattr(render_mod.worker, "render_job", counted)
     return c
 
 

@@ -143,8 +143,8 @@ def no_render(monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("rendering started before validation finished")
 
-    monkeypatch.setattr(render_mod, "_render_job", fail)
-    monkeypatch.setattr(render_mod, "_render_strobe", fail)
+    monkeypatch.setattr(render_mod.worker, "render_job", fail)
+    monkeypatch.setattr(render_mod.worker, "render_strobe", fail)
 
 
 @pytest.mark.parametrize("kwargs, exc, match", [
@@ -185,7 +185,7 @@ def test_unusable_out_dir(motion, tmp_path, no_render):
 def test_a_failure_mid_sequence_keeps_the_finished_frames(motion, tmp_path, monkeypatch):
     (tmp_path / "notes.txt").write_text("keep me")
     calls = []
-    real = render_mod._render_job
+    real = render_mod.worker.render_job
 
     def flaky(job):
         calls.append(job.path)
@@ -193,7 +193,7 @@ def test_a_failure_mid_sequence_keeps_the_finished_frames(motion, tmp_path, monk
             raise RuntimeError("renderer crashed")
         return real(job)
 
-    monkeypatch.setattr(render_mod, "_render_job", flaky)
+    monkeypatch.setattr(render_mod.worker, "render_job", flaky)
     with pytest.raises(RuntimeError, match="renderer crashed") as info:
         render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1, 2], workers=1, progress=False)
     assert len(calls) == 2 and (info.value.frames_kept, info.value.frames_total) == (1, 3)
@@ -614,7 +614,7 @@ def test_a_failed_png_takes_its_frames_exr_with_it(motion, tmp_path, monkeypatch
     """A frame is its EXR and its PNG: when the PNG of the third frame fails, its EXR goes too; the two frames
     finished stay whole, for a resume."""
     calls = []
-    real = render_mod.write_png
+    real = render_mod.worker.write_png
 
     def failing(path, *args, **kwargs):
         calls.append(path)
@@ -622,7 +622,7 @@ def test_a_failed_png_takes_its_frames_exr_with_it(motion, tmp_path, monkeypatch
             raise OSError(28, "No space left on device", str(path))
         return real(path, *args, **kwargs)
 
-    monkeypatch.setattr(render_mod, "write_png", failing)
+    monkeypatch.setattr(render_mod.worker, "write_png", failing)
     out = tmp_path / "f"
     with pytest.raises(OSError, match="No space left"):
         render_sequence(motion, out, "45", 16, 12, frames=[0, 1, 2, 3], workers=1, progress=False, preview=False,
@@ -670,7 +670,7 @@ def test_frames_are_described_as_they_render_not_all_up_front(tmp_path, monkeypa
     def first_frame(job):
         raise RuntimeError(f"stop: {len(calls)} described")
 
-    monkeypatch.setattr(render_mod, "_render_job", first_frame)
+    monkeypatch.setattr(render_mod.worker, "render_job", first_frame)
     with pytest.raises(RuntimeError, match=r"stop: (\d+) described") as info:
         render_sequence(long_walk, tmp_path / "f", "45", 16, 12, workers=1, progress=False)
     assert long_walk.n_frames == 2001 and int(info.value.args[0].split()[1]) <= 4
@@ -689,7 +689,7 @@ def test_the_pool_queue_stays_short(motion, tmp_path, monkeypatch):
 
         def submit(self, fn, *args):
             fut = Future()
-            fut.set_result(render_mod._Result(None, None, None, {}) if fn is render_mod._render_job else None)
+            fut.set_result(render_mod._Result(None, None, None, {}) if fn is render_mod.worker.render_job else None)
             in_flight.add(fut)
             peak.append(len(in_flight))
             return fut

@@ -1,0 +1,71 @@
+"""Dask's side of the executors (``mitsuba_scenes.executors``): the worker plugin, the executor of a client, and
+a local cluster for the command line. Imported only when Dask is used (the optional extra ``walker[dask]``)."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import shutil
+import tempfile
+
+from distributed import Client, LocalCluster, WorkerPlugin
+
+__all__ = ["WalkerWorkerPlugin", "executor", "task_slots", "local_client", "connect"]
+
+#: Host that the clusters this package starts listen on: this machine only.
+LOCAL_HOST = "127.0.0.1"
+
+
+class WalkerWorkerPlugin(WorkerPlugin):
+    """Sets up each worker process for rendering (``worker.prepare_worker``): scalar_rgb, one drjit thread."""
+
+    name = "walker-render"
+    idempotent = True  # registering it again (each render) keeps the one the workers run
+
+    def setup(self, worker):
+        from .worker import prepare_worker
+
+        prepare_worker()
+
+
+def executor(client: Client):
+    """A ``concurrent.futures`` executor submitting to ``client`` (every task distinct: ``pure=False``), after the
+    plugin is registered on its workers (also on workers that join later)."""
+    client.register_plugin(WalkerWorkerPlugin())
+    return client.get_executor(pure=False)
+
+
+def task_slots(client: Client) -> int:
+    """Tasks the cluster runs at once: the worker threads, at least 1."""
+    workers = client.scheduler_info(n_workers=-1).get("workers", {}) if _takes_n_workers(client) else \
+        client.scheduler_info().get("workers", {})
+    return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+
+
+def _takes_n_workers(client: Client) -> bool:
+    import inspect
+
+    return "n_workers" in inspect.signature(client.scheduler_info).parameters
+
+
+@contextlib.contextmanager
+def local_client(n_workers: int, *, host: str = LOCAL_HOST):
+    """A ``LocalCluster`` of ``n_workers`` processes with one thread each, listening on ``host`` only, its scratch
+    folder a temporary one (removed afterwards), its HTTP server on a free port of ``host``; yields its client. Closed on the way out, also
+    after an error or Ctrl-C."""
+    scratch = tempfile.mkdtemp(prefix="walker-dask-")
+    try:
+        with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host=host,
+                          dashboard_address=f"{host}:0", local_directory=scratch, silence_logs=logging.ERROR) as cluster, \
+                Client(cluster) as client:
+            yield client
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def connect(address: str, timeout_s: float = 20.0) -> Client:
+    """A client of the scheduler at ``address`` (e.g. ``tcp://host:8786``); OSError naming it if it does not answer."""
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError) as exc:
+        raise OSError(f"could not connect to the Dask scheduler at {address!r} within {timeout_s:g} s: {exc}") from None

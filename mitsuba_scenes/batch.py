@@ -51,7 +51,7 @@ from pathlib import Path
 
 from walker.files import write_atomic
 
-__all__ = ["batch", "load_batch", "SequenceSpec", "BATCH_MANIFEST", "FORMAT", "KEYS"]
+__all__ = ["batch", "load_batch", "plan_batch", "SequenceSpec", "BATCH_MANIFEST", "FORMAT", "KEYS"]
 
 #: The batch manifest's name, in the batch folder.
 BATCH_MANIFEST = "walker_batch.json"
@@ -248,6 +248,12 @@ def _plan(spec: SequenceSpec) -> _Planned:
     return _Planned(spec, _motion(spec, min_frames), view, size, kwargs)
 
 
+def plan_batch(specs) -> list[tuple[str, int, tuple[int, int]]]:
+    """(name, frames, (width, height) pixels) of every sequence, after making every walk and checking every
+    key (the errors ``batch`` would raise before rendering)."""
+    return [(p.spec.name, _n_frames(p), p.size) for p in [_plan(s) for s in specs]]
+
+
 def _sha256(path: Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -355,12 +361,27 @@ def batch(spec, out_dir, *, executor=None, write_on: str = "workers", workers: i
                 total = sum(_n_frames(p) for p in planned)
                 bar = stack.enter_context(tqdm(total=total, unit="frame", desc=f"batch {out}", leave=True))
             shared = _SharedBar(bar, stop)
-            _run_all(planned, out, executor, write_on, overwrite, shared, stop, k, entries, old_files,
-                     lambda status: _write(manifest_path, record, entries, status))
+            try:
+                _run_all(planned, out, executor, write_on, overwrite, shared, stop, k, entries, old_files,
+                         lambda status: _write(manifest_path, record, entries, status))
+            except BaseException as exc:  # for the caller's "N of M frames kept in out/" (cli.main)
+                with contextlib.suppress(AttributeError, OSError):
+                    exc.frames_kept, exc.frames_total, exc.out_dir = _frames_on_disk(out, planned), \
+                        sum(e["frames_total"] for e in entries.values()), out
+                raise
         record["wall_s"] = time.perf_counter() - t0
         return _write(manifest_path, record, entries, "complete")
     finally:
         _unlock(lock)
+
+
+def _frames_on_disk(out: Path, planned) -> int:
+    """EXR frames in the sequence folders (each complete: written atomically)."""
+    from .outputs import FRAME_FILE
+
+    names = [p.spec.name for p in planned if (out / p.spec.name).is_dir()]
+    return sum(sum(1 for n in os.listdir(out / name) if FRAME_FILE.fullmatch(n) and n.endswith(".exr"))
+               for name in names)
 
 
 def _n_frames(p: _Planned) -> int:

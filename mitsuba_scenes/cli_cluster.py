@@ -105,8 +105,8 @@ def cmd_batch(args) -> int:
     except FileNotFoundError as exc:
         raise FileNotFoundError(f"jobs: {exc}") from None
     if args.list:
-        for p in (batch_mod._plan(s) for s in specs):
-            print(f"{p.spec.name}: {batch_mod._n_frames(p)} frames, {p.size[0]}x{p.size[1]}")
+        for name, n, (w, h) in batch_mod.plan_batch(specs):
+            print(f"{name}: {n} frames, {w}x{h}")
         return 0
     with cluster_executor(args) as executor:
         doc = batch_mod.batch(specs, Path(args.out), executor=executor, write_on=args.write_on,

@@ -170,3 +170,25 @@ def test_cli_batch_lists_and_renders(tmp_path, capsys):
     assert json.loads((tmp_path / "ds" / BATCH_MANIFEST).read_text())["status"] == "complete"
     assert main(["batch", str(tmp_path / "none.toml")]) == 2
     assert "walker: error: jobs: no batch file at" in capsys.readouterr().err
+
+
+def test_ctrl_c_records_the_batch_and_says_what_it_kept(tmp_path, monkeypatch):
+    import mitsuba_scenes.render as render
+
+    spec = {"defaults": {"size": "32x24", "steps": 1, "fps": 10, "preview": False}, "grid": {"speed": [1.0, 1.2]}}
+    original = render.render_sequence
+
+    def interrupted(motion, out_dir, *a, **k):
+        if Path(out_dir).name == "speed-1.2":
+            raise KeyboardInterrupt
+        return original(motion, out_dir, *a, **k)
+
+    monkeypatch.setattr(render, "render_sequence", interrupted)
+    with pytest.raises(KeyboardInterrupt) as info:
+        batch(spec, tmp_path, workers=1, progress=False)
+    doc = json.loads((tmp_path / BATCH_MANIFEST).read_text())
+    first = doc["sequences"][0]
+    assert doc["status"] == "interrupted" and [s["status"] for s in doc["sequences"]] == ["complete", "interrupted"]
+    assert info.value.frames_kept == len(first["frames"]) > 0 and info.value.out_dir == tmp_path
+    assert info.value.frames_total == sum(s["frames_total"] for s in doc["sequences"])
+    assert not (tmp_path / "walker_job.lock").exists()

@@ -229,3 +229,19 @@ def test_cli_cluster_flags_are_checked_before_anything_runs(tmp_path, capsys, fl
     err = capsys.readouterr().err
     assert err.startswith("walker: error: ") and message in err and err.count("\n") == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_batch_on_the_cluster_matches_the_local_batch(client, tmp_path):
+    from mitsuba_scenes.batch import batch
+
+    spec = {"defaults": {"size": "48x36", "steps": 1, "fps": 12, "ground_truth": True},
+            "grid": {"view": ["45", "side"], "height_m": [1.6, 1.9]}}
+    local = batch(spec, tmp_path / "local", workers=1, progress=False)
+    remote = batch(spec, tmp_path / "dask", executor=client, write_on="client", progress=False)
+    assert remote["status"] == "complete" and "distributed" in remote["software"]
+
+    def content(doc):
+        return [(s["name"], [(f["file"], f["sha256"]) for f in s["frames"]], s["ground_truth"]["sha256"])
+                for s in doc["sequences"]]
+
+    assert content(remote) == content(local)

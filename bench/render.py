@@ -1,17 +1,27 @@
-"""Rendering benchmark: per-frame time split at 640x480, a 100-frame walk to EXR end to end,
-Mitsuba against the NumPy reference tracer, and the cost of depth / segment-id channels.
+"""Rendering benchmark: per-frame time split at 640x480, a 100-frame walk to EXR end to end against the
+floor (bare renders of the same frames), Mitsuba against the NumPy reference tracer, and the cost of depth /
+segment-id channels.
 
-    python bench/render.py [--frames 100] [--size 640x480] [--repeat 7]
+    python bench/render.py [--frames 100] [--size 640x480] [--repeat 7] [--seq-repeat 3] [--quick]
 
-Prints medians in milliseconds. Goals: overhead of render_sequence over a bare ``mi.render`` of the same
-scenes <= 20 %; 100 frames at 640x480 to EXR within 10 s (scalar_rgb); a reference frame within 0.5 s.
-Timings depend on what else runs on the machine: run it on an idle one (sequence rows show every run and
-use the fastest).
+Prints medians in milliseconds. Goals: render_sequence with its defaults within 1.20x of the floor, and an
+option within 1.05x; 100 frames at 640x480 to EXR within 10 s (scalar_rgb); a reference frame within 0.5 s.
+
+The floor: a warmed pool of 2 spawn processes with 1 drjit thread each (``dr.set_thread_count(1)``, as
+render_sequence's workers), each task ``mi.load_dict`` + ``mi.render`` + ``np.array`` of one of the same frames
+(the scene dict is built in the worker from the picklable FrameScene: ~1 ms; Mitsuba's dicts do not pickle).
+render_sequence's wall time includes what a caller waits for: describing the frames, starting its pool
+(~0.3-0.4 s), writing the files and the previews. Sequence rows are medians of ``--seq-repeat`` runs, the
+setups taken in turn in every round (so a noisy moment spreads over all of them), each run listed.
+``--quick``: 3 repeats per split, 1 run per sequence setup, no aov and no workers-1-vs-2 sweep (~1.5 min
+where the floor takes 5.3 s; the full run ~5 min).
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import shutil
 import statistics
 import sys
@@ -19,17 +29,29 @@ import tempfile
 import time
 from pathlib import Path
 
+from concurrent.futures import ProcessPoolExecutor
+
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import walker  # noqa: E402
 from mitsuba_scenes import reference  # noqa: E402
-from mitsuba_scenes.exr import write_exr  # noqa: E402
+from mitsuba_scenes.exr import ZIP_LEVEL, ZIP_LEVEL_ENV, write_exr, zip_level_supported  # noqa: E402
 from mitsuba_scenes.mitsuba import ensure_variant, render_frame, scene_dict_from  # noqa: E402
 from mitsuba_scenes.preview import to_srgb8  # noqa: E402
-from mitsuba_scenes.render import _box_downscale, aux_channels, default_workers, render_sequence  # noqa: E402
+from mitsuba_scenes.render import aux_channels, default_workers, render_sequence  # noqa: E402
+from mitsuba_scenes.worker import box_downscale  # noqa: E402
 from mitsuba_scenes.scene import describe  # noqa: E402
+
+
+def _median_cpu_ms(fn, repeat: int) -> float:
+    ts = []
+    for _ in range(repeat):
+        t = time.process_time()
+        fn()
+        ts.append(time.process_time() - t)
+    return 1e3 * statistics.median(ts)
 
 
 def _median_ms(fn, repeat: int) -> float:
@@ -42,7 +64,73 @@ def _median_ms(fn, repeat: int) -> float:
 
 
 def _row(label: str, ms: float, note: str = "") -> None:
-    print(f"  {label:<44s} {ms:9.1f} ms  {note}")
+    print(f"  {label:<50s} {ms:9.1f} ms  {note}")
+
+
+class _env:
+    """Set (value) or unset (None) an environment variable for a block; spawn workers started in it inherit it."""
+
+    def __init__(self, name: str, value: str | None):
+        self.name, self.value = name, value
+
+    def __enter__(self):
+        self.old = os.environ.get(self.name)
+        if self.value is None:
+            os.environ.pop(self.name, None)
+        else:
+            os.environ[self.name] = self.value
+
+    def __exit__(self, *exc):
+        if self.old is None:
+            os.environ.pop(self.name, None)
+        else:
+            os.environ[self.name] = self.old
+
+
+def _floor_init() -> None:
+    """Floor pool worker: the scalar_rgb variant and 1 drjit thread, as render_sequence's workers."""
+    import drjit as dr
+
+    ensure_variant()
+    dr.set_thread_count(1)
+
+
+def _floor_task(fs) -> tuple:
+    """One floor task: load, render and convert one frame; nothing big travels back."""
+    import mitsuba as mi
+
+    return np.array(mi.render(mi.load_dict(scene_dict_from(fs))), dtype=np.float32).shape
+
+
+def _floor(pool, scenes) -> float:
+    """Seconds for the warmed floor pool to do every task of ``scenes``."""
+    t = time.perf_counter()
+    for _ in pool.map(_floor_task, scenes):
+        pass
+    return time.perf_counter() - t
+
+
+def _in_process(scenes) -> float:
+    """Seconds for load_dict + render + np.array of ``scenes`` in this process (drjit's own threads)."""
+    import mitsuba as mi
+
+    t = time.perf_counter()
+    for fs in scenes:
+        np.array(mi.render(mi.load_dict(scene_dict_from(fs))), dtype=np.float32)
+    return time.perf_counter() - t
+
+
+#: render_sequence setups against the floor: (label, keyword arguments, $WALKER_EXR_ZIP_LEVEL or None).
+_SETUPS = (
+    ("defaults", {}, None),
+    ("zip level 4 (OpenEXR default, before)", {}, "-1"),
+    ("compression='zips'", {"compression": "zips"}, None),
+    ("compression='zstd'", {"compression": "zstd"}, None),
+    ("compression='none'", {"compression": "none"}, None),
+    ("half=True", {"half": True}, None),
+    ("preview=False", {"preview": False}, None),
+    ("workers=1 (in-process, 2 drjit threads)", {"workers": 1}, None),
+)
 
 
 def main(argv=None) -> int:
@@ -51,8 +139,15 @@ def main(argv=None) -> int:
     ap.add_argument("--size", default="640x480")
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--skip-aov", action="store_true", help="skip the slow Mitsuba aov measurement")
-    ap.add_argument("--seq-repeat", type=int, default=2, help="runs per sequence setup (the fastest is shown)")
+    ap.add_argument("--seq-repeat", type=int, default=None,
+                    help="runs per sequence setup and of the floor (median); default 3, 1 with --quick")
+    ap.add_argument("--quick", action="store_true",
+                    help="fewer repeats: --repeat 3 --seq-repeat 1 --skip-aov, no workers-1-vs-2 sweep")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.repeat, args.skip_aov = min(args.repeat, 3), True
+    if args.seq_repeat is None:
+        args.seq_repeat = 1 if args.quick else 3
     width, height = (int(v) for v in args.size.split("x"))
     n = args.frames
     mi = ensure_variant()
@@ -89,12 +184,22 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="walker_bench_"))
     try:
         rgba = render_frame(fs, alpha=True)  # the RGBA frame render_sequence writes
-        for comp, half in (("zip", False), ("zip", True), ("zstd", False), ("zstd", True), ("none", False)):
+        print(f"  (EXR writes: CPU time of this process, median; zip level = {ZIP_LEVEL_ENV} or exr.ZIP_LEVEL; "
+              f"level settable here: {zip_level_supported()})")
+        for comp, half, level in (("zip", False, None), ("zip", False, "-1"), ("zips", False, None),
+                                  ("zips", False, "-1"), ("zip", True, None), ("zip", True, "-1"),
+                                  ("zstd", False, None), ("zstd", True, None), ("none", False, None)):
             f = tmp / f"f_{comp}_{half}.exr"
-            _row(f"EXR write ({comp}{', half' if half else ''})",
-                 _median_ms(lambda: write_exr(f, rgba, overwrite=True, compression=comp, half=half), args.repeat),
-                 f"{f.stat().st_size / 1e6:.2f} MB")
-        _row("preview (tone map GIF thumbnail)", _median_ms(lambda: to_srgb8(_box_downscale(rgb, 2)), args.repeat))
+            lvl = "" if comp not in ("zip", "zips") else (", level 4 (library default)" if level else f", level {ZIP_LEVEL}")
+            with _env(ZIP_LEVEL_ENV, level):
+                _row(f"EXR write ({comp}{', half' if half else ''}{lvl})",
+                     _median_cpu_ms(lambda: write_exr(f, rgba, overwrite=True, compression=comp, half=half),
+                                    max(args.repeat, 5)), f"{f.stat().st_size / 1e6:.3f} MB")
+        f = tmp / "f_rgb.exr"
+        _row(f"EXR write (zip, level {ZIP_LEVEL}, RGB without A)",
+             _median_cpu_ms(lambda: write_exr(f, rgba[..., :3], overwrite=True), max(args.repeat, 5)),
+             f"{f.stat().st_size / 1e6:.3f} MB")
+        _row("preview (tone map GIF thumbnail)", _median_ms(lambda: to_srgb8(box_downscale(rgb, 2)), args.repeat))
         dr.set_thread_count(1)
         mi.render(scene)
         _row("mi.render, 1 drjit thread", _median_ms(lambda: mi.render(scene), args.repeat))
@@ -119,7 +224,8 @@ def main(argv=None) -> int:
             _row("Mitsuba 'aov' (direct + depth + shape_index)", _median_ms(lambda: mi.render(s_aov), 3),
                  "(replaces the direct render)")
 
-        loaded = [mi.load_dict(scene_dict_from(describe(motion, f, "45", width, height))) for f in frames]
+        scenes = [describe(motion, f, "45", width, height) for f in frames]
+        loaded = [mi.load_dict(scene_dict_from(fs_)) for fs_ in scenes]
 
         def bare_sequence() -> float:
             t0 = time.perf_counter()
@@ -127,31 +233,45 @@ def main(argv=None) -> int:
                 mi.render(sc)
             return time.perf_counter() - t0
 
-        bare_runs = [bare_sequence() for _ in range(2)]
-        bare_total = min(bare_runs)
-        runs_txt = ", ".join(f"{b:.2f}" for b in bare_runs)
-        print(f"\n{n}-frame sequence end to end (render_sequence); baseline: bare mi.render of the same {n} "
-              f"preloaded scenes, 2 threads = {bare_total:.2f} s (runs {runs_txt}):")
-        for workers, comp, preview in ((1, "zip", True), (2, "zip", True), (None, "zip", True),
-                                       (1, "zstd", True), (2, "zstd", True), (2, "zip", False)):
-            runs = []
-            for _ in range(args.seq_repeat):
-                out = tmp / "seq"
-                shutil.rmtree(out, ignore_errors=True)
-                tm: dict = {}
-                t = time.perf_counter()
-                render_sequence(motion, out, "45", width, height, frames, workers=workers, compression=comp,
-                                preview=preview, progress=False, timings=tm)
-                runs.append((time.perf_counter() - t, tm))
-            total, tm = min(runs, key=lambda r: r[0])
-            over = total / bare_total - 1.0
-            label = f"workers={workers} ({tm['workers']}), {comp}, previews={'on' if preview else 'off'}"
-            print(f"  {label:<40s} {total:6.2f} s (runs {', '.join(f'{r[0]:.2f}' for r in runs)})  "
-                  f"overhead {100 * over:+4.0f} %  [frames {tm['frames_wall']:.2f} s, previews "
-                  f"{tm['previews']:.2f} s; per frame and worker: render {1e3 * tm['sum_render'] / n:.0f} ms, "
-                  f"EXR {1e3 * tm['sum_exr'] / n:.0f} ms]")
-        print(f"  (baseline again after the runs: {bare_sequence():.2f} s)")
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(2, mp_context=ctx, initializer=_floor_init) as floor_pool:
+            _floor(floor_pool, scenes[:4])  # starts and warms both workers
+            rows: dict[str, list] = {"floor": [], "1x2": [], "1x2 preloaded": []}
+            rows.update({label: [] for label, _, _ in _SETUPS})
+            for _ in range(args.seq_repeat):  # rounds: every setup once per round
+                rows["floor"].append((_floor(floor_pool, scenes), None))
+                rows["1x2"].append((_in_process(scenes), None))
+                rows["1x2 preloaded"].append((bare_sequence(), None))
+                for label, kwargs, level in _SETUPS:
+                    out = tmp / "seq"
+                    shutil.rmtree(out, ignore_errors=True)
+                    tm: dict = {}
+                    with _env(ZIP_LEVEL_ENV, level):
+                        t = time.perf_counter()
+                        render_sequence(motion, out, "45", width, height, frames, progress=False, timings=tm,
+                                        **kwargs)
+                        rows[label].append((time.perf_counter() - t, tm))
+            rows["floor, again after the runs"] = [(_floor(floor_pool, scenes), None)]
         del loaded
+        floor = statistics.median(r[0] for r in rows["floor"])
+        print(f"\n{n}-frame sequence end to end against the floor (bare: 2 spawn processes x 1 drjit thread, warmed, "
+              f"load_dict + render + np.array of the same {n} frames), median of {args.seq_repeat}:")
+        print(f"  {'setup':<42s} {'wall':>7s} {'ratio':>6s}  runs; [frames s, previews s; per frame and worker: "
+              f"render, EXR+PNG, preview ms]")
+        notes = {"floor": "2 spawn x 1 thread", "1x2": "in-process, 2 drjit threads, load_dict + render + np.array",
+                 "1x2 preloaded": "in-process, 2 threads, mi.render only of preloaded scenes"}
+        for label, runs in rows.items():
+            total = statistics.median(r[0] for r in runs)
+            tm = min(runs, key=lambda r: abs(r[0] - total))[1]  # the median run's split
+            split = notes.get(label, "")
+            if tm:
+                split = (f"[{tm['workers']} worker(s); {tm['frames_wall']:.2f} s, {tm['previews']:.2f} s; "
+                         f"{1e3 * tm['sum_render'] / n:.0f}, {1e3 * tm['sum_exr'] / n:.0f}, "
+                         f"{1e3 * tm['sum_preview'] / n:.1f} ms]")
+            print(f"  {label:<42s} {total:6.2f}s {total / floor:5.2f}x  ({', '.join(f'{r[0]:.2f}' for r in runs)}) "
+                  f"{split}")
+        if args.quick:
+            return 0
         print("\nworkers=1 vs 2 by sequence length (zip, previews on) -> render.default_workers threshold:")
         for w_, h_ in ((320, 240), (width, height)):
             for count in (8, 16, 32):

@@ -21,21 +21,25 @@ job with :class:`FrameFailedError`: one line naming the frame, the worker and it
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import dataclasses
 import os
 
 from walker.files import write_atomic
 
-from .worker import FrameError, prepare_worker, remote_frame, remote_strobe
+from .worker import FrameError, prepare_worker, remote_frames, remote_strobe
 
 __all__ = ["FrameFailedError", "FrameError", "WRITE_ON", "MAX_ATTEMPTS", "Remote", "remote", "is_dask_client",
-           "prepare_worker", "run_executor", "check_write_on"]
+           "prepare_worker", "run_executor", "check_write_on", "frames_per_task", "TASK_SLOTS"]
 
 #: Where the frames of an executor job are written: by the workers (shared folder) or by the client.
 WRITE_ON: tuple[str, ...] = ("workers", "client")
 
 #: A frame is submitted at most this often before its failure fails the job.
 MAX_ATTEMPTS = 2
+
+#: Slots up to which each task renders one frame (``frames_per_task``).
+TASK_SLOTS = 8
 
 #: Jobs queued per executor thread: enough that none waits for the next scene, few enough that a long job
 #: never holds its scenes in memory (each is described when it is submitted).
@@ -104,41 +108,59 @@ def _deliver(job, outcome) -> object:
     return result
 
 
+def frames_per_task(n_frames: int, slots: int) -> int:
+    """Frames each task renders: 1 up to ``TASK_SLOTS`` slots; beyond, ceil(slots / TASK_SLOTS), so that one
+    client keeps many workers busy (it spends ~15-20 ms of CPU on each Dask task, ``bench/scale.py``), but
+    never so many that a sequence has fewer tasks than twice the slots."""
+    if slots <= TASK_SLOTS:
+        return 1
+    return max(1, min(-(-slots // TASK_SLOTS), n_frames // (2 * slots)))
+
+
 def run_executor(jobs, strobe, where: Remote, results: list, bar):
     """Render ``jobs`` (a sequence of ``FrameJob``, each made when submitted) on ``where``, filling
     ``results`` in place; return the strobe image (or None). The strobe goes first (it is the longest task).
-    At most ``QUEUE_PER_THREAD`` tasks per executor thread are queued. A failed frame is submitted again once.
-    On a second failure or any other error the frames already submitted are finished first (so no worker
-    writes into the folder after the job has ended) and recorded, then the error propagates; on Ctrl-C they are
-    cancelled at once (a task already running on a worker still completes its frame, atomically)."""
+    Frames go in tasks of ``frames_per_task``, at most ``QUEUE_PER_THREAD`` tasks per executor thread queued.
+    A failed frame is submitted again once, alone. On a second failure or any other error the tasks already
+    submitted are finished first (so no worker writes into the folder after the job has ended) and recorded,
+    then the error propagates; on Ctrl-C they are cancelled at once (a task already running on a worker still
+    completes its frames, atomically)."""
     pool, slots, send_bytes = where.pool, where.slots, where.write_on == "client"
+    per_task = frames_per_task(len(jobs), slots)
     queue, futures, failures = iter(range(len(jobs))), {}, {}
 
-    def submit(k: int) -> cf.Future:
-        job = dataclasses.replace(jobs[k], overwrite=True)  # the job's names: a rerun replaces its own file
-        fut = pool.submit(remote_frame, job, send_bytes)
-        futures[fut] = (k, job)
+    def submit(ks: list[int]) -> cf.Future:
+        batch = [dataclasses.replace(jobs[k], overwrite=True) for k in ks]  # the job's names: a rerun replaces
+        fut = pool.submit(remote_frames, batch, send_bytes)
+        futures[fut] = (ks, batch)
         return fut
 
+    def failed(k: int, job, error) -> cf.Future:
+        failures[k] = failures.get(k, 0) + 1
+        if failures[k] >= MAX_ATTEMPTS:
+            raise FrameFailedError(f"frame {job.scene.frame} failed {failures[k]} times; last error {_one_line(error)}")
+        return submit([k])
+
     strobe_future = None if strobe is None else pool.submit(remote_strobe, strobe)
-    active = {submit(k) for k in _take(queue, max(2, QUEUE_PER_THREAD * slots))}
+    active = set()
+    while len(active) < max(2, QUEUE_PER_THREAD * slots) and (ks := _take(queue, per_task)):
+        active.add(submit(ks))
     try:
         while active:
             done, active = cf.wait(active, return_when=cf.FIRST_COMPLETED)
             for fut in done:
-                k, job = futures.pop(fut)
+                ks, batch = futures.pop(fut)
                 exc = fut.exception()
-                if exc is not None:
-                    failures[k] = failures.get(k, 0) + 1
-                    if failures[k] >= MAX_ATTEMPTS:
-                        raise FrameFailedError(f"frame {job.scene.frame} failed {failures[k]} times; last error "
-                                               f"{_one_line(exc)}") from exc
-                    active.add(submit(k))
-                    continue
-                results[k] = _deliver(job, fut.result())
-                if bar is not None:
-                    bar.update(1)
-                active |= {submit(i) for i in _take(queue, 1)}
+                outcomes = [exc] * len(ks) if exc is not None else fut.result()
+                for k, job, outcome in zip(ks, batch, outcomes):
+                    if isinstance(outcome, BaseException):
+                        active.add(failed(k, job, outcome))
+                        continue
+                    results[k] = _deliver(job, outcome)
+                    if bar is not None:
+                        bar.update(1)
+                if ks := _take(queue, per_task):
+                    active.add(submit(ks))
         return None if strobe_future is None else strobe_future.result()
     except BaseException as exc:
         if isinstance(exc, KeyboardInterrupt):  # at once: tasks running on workers finish in the background
@@ -146,12 +168,12 @@ def run_executor(jobs, strobe, where: Remote, results: list, bar):
                 fut.cancel()
         else:  # the queued frames first (at most QUEUE_PER_THREAD per thread): none writes after the job ends
             cf.wait([*futures, *([strobe_future] if strobe_future is not None else [])])
-        for fut, (k, job) in list(futures.items()):
-            if fut.done() and not fut.cancelled() and fut.exception() is None and results[k] is None:
-                try:
-                    results[k] = _deliver(job, fut.result())
-                except Exception:
-                    pass
+        for fut, (ks, batch) in list(futures.items()):
+            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                for k, job, outcome in zip(ks, batch, fut.result()):
+                    if results[k] is None and not isinstance(outcome, BaseException):
+                        with contextlib.suppress(Exception):
+                            results[k] = _deliver(job, outcome)
         raise
 
 

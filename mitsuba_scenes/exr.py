@@ -49,16 +49,20 @@ import numpy as np
 from walker.files import check_target, write_atomic
 from walker.validation import check_int, check_range
 
+from . import _exr_deflate
 from . import cryptomatte as crypto
 from ._exr_attributes import _RESERVED, check_attributes
+from ._exr_deflate import ZIP_LEVEL, ZIP_LEVEL_ENV, zip_level, zip_level_supported
 from ._exr_input import checked_path, decode_exr
 
 __all__ = ["EXRImage", "COMPRESSIONS", "LAYOUTS", "write_exr", "read_exr", "camera_attributes",
            "check_compression", "check_layout", "check_far_depth", "check_attributes", "world_to_camera", "world_to_ndc",
-           "frames_per_second", "expected_frame_bytes"]
+           "frames_per_second", "expected_frame_bytes", "ZIP_LEVEL", "ZIP_LEVEL_ENV", "zip_level",
+           "zip_level_supported"]
 
 #: EXR compressions accepted by ``write_exr`` (lossless ones only). ZIP is the default and readable
-#: everywhere; ZSTD (OpenEXR >= 3.4) writes ~3x faster and smaller (bench/render.py).
+#: everywhere (written at zlib level ``ZIP_LEVEL``); ZSTD (OpenEXR >= 3.4 to read) writes ~2x faster and
+#: 2.5x smaller in float32; "none" writes 5x faster, 2.1x larger (bench/render.py).
 COMPRESSIONS: tuple[str, ...] = ("zip", "zips", "zstd", "piz", "rle", "none")
 
 #: Channel names per layout: colour prefix (+ "R", "G", "B", "A"), depth, segment ids, Cryptomatte type.
@@ -278,7 +282,9 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
         float 2-/3-vectors, (3, 3) / (4, 4) matrices, fractions.Fraction = Rational...); structural names such
         as 'channels' or 'compression' are refused.
     overwrite : replace an existing file; otherwise FileExistsError.
-    compression : one of ``COMPRESSIONS`` (lossless), default "zip".
+    compression : one of ``COMPRESSIONS`` (lossless), default "zip". "zip" and "zips" deflate at ``zip_level()``
+        (``ZIP_LEVEL`` = 1 unless ``$WALKER_EXR_ZIP_LEVEL`` says otherwise; the library default 4 where
+        ``zip_level_supported()`` is False): lossless at any level, see ``ZIP_LEVEL``.
     half : store R, G, B, A as half floats (11 significant bits, finite up to 65504, inf beyond; a 640x480
         ZIP frame is 0.16 MB instead of 2.3 MB and written 2.5x faster); depth, ids and Cryptomatte keep
         their types.
@@ -316,8 +322,13 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
     header = {"compression": _compression_flag(OpenEXR, compression), "type": OpenEXR.scanlineimage}
     header.update({**extra, **crypto_attrs})
     threads = OpenEXR.global_thread_count()  # use the OpenEXR pool if the caller enabled it
-    return write_atomic(path, lambda tmp: _write_file(OpenEXR.File(header, channels, num_threads=threads), tmp, path),
-                        overwrite=overwrite, to_path=True)
+    level = zip_level() if compression in ("zip", "zips") else -1
+
+    def write(tmp: str) -> None:
+        with _exr_deflate.DEFLATE.scope(level):  # the headers, made in File.write, take the level: see _DeflateDefault
+            _write_file(OpenEXR.File(header, channels, num_threads=threads), tmp, path)
+
+    return write_atomic(path, write, overwrite=overwrite, to_path=True)
 
 
 def _write_file(exr_file, tmp: str, path: Path) -> None:

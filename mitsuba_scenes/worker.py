@@ -25,7 +25,7 @@ from .preview import to_srgb8, write_png
 from .scene import FrameScene
 
 __all__ = ["prepare_worker", "render_job", "render_strobe", "aux_channels", "box_downscale", "remote_frame",
-           "remote_strobe", "FrameError"]
+           "remote_frames", "remote_strobe", "FrameError"]
 
 
 def prepare_worker() -> None:
@@ -158,6 +158,18 @@ def remote_frame(job, send_bytes: bool):
         return dataclasses.replace(result, path=job.path if job.exr else None, png_path=job.png_path), data, _where()
     except Exception as exc:  # one line, picklable, naming the worker
         raise FrameError(f"on {_where()}: {type(exc).__name__}: {exc}".replace("\n", " ")) from None
+
+
+def remote_frames(jobs, send_bytes: bool) -> list:
+    """A worker's task of several frames: :func:`remote_frame` of each of ``jobs``, in order; a frame that fails
+    gives its ``FrameError`` in its place (the others are still rendered)."""
+    out = []
+    for job in jobs:
+        try:
+            out.append(remote_frame(job, send_bytes))
+        except FrameError as exc:
+            out.append(exc)
+    return out
 
 
 def remote_strobe(scene):

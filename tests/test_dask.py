@@ -245,3 +245,31 @@ def test_batch_on_the_cluster_matches_the_local_batch(client, tmp_path):
                 for s in doc["sequences"]]
 
     assert content(remote) == content(local)
+
+
+def test_frames_per_task_grows_with_the_slots_and_keeps_two_tasks_per_slot():
+    from mitsuba_scenes.executors import TASK_SLOTS, frames_per_task
+
+    assert frames_per_task(1000, TASK_SLOTS) == 1
+    assert frames_per_task(1000, 5 * TASK_SLOTS) == 5
+    assert frames_per_task(200, 50) == 2 and frames_per_task(10, 50) == 1
+
+
+def test_several_frames_per_task_same_frames_and_a_failure_is_one_frames(motion, client, serial, tmp_path,
+                                                                           monkeypatch):
+    from mitsuba_scenes import executors
+
+    monkeypatch.setattr(executors, "TASK_SLOTS", 1)  # 2 slots: 2 frames a task
+    assert executors.frames_per_task(motion.n_frames, 2) == 2
+    for write_on in ("workers", "client"):
+        files = render_sequence(motion, tmp_path / write_on, "45", W, H, executor=client, write_on=write_on,
+                                progress=False)
+        _same_files(files, serial)
+    frame, log = 4, tmp_path / "attempts"
+    with _patched(client, "fail-chunked", _fail(frame, str(log))), \
+            pytest.raises(FrameFailedError, match=f"frame {frame} "):
+        render_sequence(motion, tmp_path / "failing", "45", W, H, executor=client, progress=False)
+    assert len(log.read_text().split()) == 2
+    names = _folder(tmp_path / "failing")
+    assert frame_filename(frame, motion.n_frames) not in names
+    assert frame_filename(frame + 1, motion.n_frames) in names  # its task's other frame was delivered

@@ -40,6 +40,7 @@ from mitsuba_scenes import reference  # noqa: E402
 from mitsuba_scenes.exr import ZIP_LEVEL, ZIP_LEVEL_ENV, write_exr, zip_level_supported  # noqa: E402
 from mitsuba_scenes.mitsuba import ensure_variant, render_frame, scene_dict_from  # noqa: E402
 from mitsuba_scenes.preview import to_srgb8  # noqa: E402
+from mitsuba_scenes._pool import close_pool  # noqa: E402
 from mitsuba_scenes.render import aux_channels, default_workers, render_sequence  # noqa: E402
 from mitsuba_scenes.worker import box_downscale  # noqa: E402
 from mitsuba_scenes.scene import describe  # noqa: E402
@@ -120,14 +121,18 @@ def _in_process(scenes) -> float:
     return time.perf_counter() - t
 
 
+#: The defaults with the render pool started inside the call (a process's first render; the command line).
+COLD = "defaults, cold (pool started in the call)"
+
 #: render_sequence setups against the floor: (label, keyword arguments, $WALKER_EXR_ZIP_LEVEL or None).
 _SETUPS = (
-    ("defaults", {}, None),
-    ("zip level 4 (OpenEXR default, before)", {}, "-1"),
-    ("compression='zips'", {"compression": "zips"}, None),
+    ("defaults (half, zip level 1)", {}, None),
+    (COLD, {}, None),
+    ("half=False (float32 zip level 1)", {"half": False}, None),
+    ("float32, zip level 4 (before)", {"half": False}, "-1"),
     ("compression='zstd'", {"compression": "zstd"}, None),
     ("compression='none'", {"compression": "none"}, None),
-    ("half=True", {"half": True}, None),
+    ("compression='none', float32", {"compression": "none", "half": False}, None),
     ("preview=False", {"preview": False}, None),
     ("workers=1 (in-process, 2 drjit threads)", {"workers": 1}, None),
 )
@@ -246,6 +251,8 @@ def main(argv=None) -> int:
                     out = tmp / "seq"
                     shutil.rmtree(out, ignore_errors=True)
                     tm: dict = {}
+                    if label == COLD:
+                        close_pool()  # the pool the previous setup left warm
                     with _env(ZIP_LEVEL_ENV, level):
                         t = time.perf_counter()
                         render_sequence(motion, out, "45", width, height, frames, progress=False, timings=tm,
@@ -254,8 +261,10 @@ def main(argv=None) -> int:
             rows["floor, again after the runs"] = [(_floor(floor_pool, scenes), None)]
         del loaded
         floor = statistics.median(r[0] for r in rows["floor"])
+        floors = [r[0] for r in rows["floor"]]
         print(f"\n{n}-frame sequence end to end against the floor (bare: 2 spawn processes x 1 drjit thread, warmed, "
-              f"load_dict + render + np.array of the same {n} frames), median of {args.seq_repeat}:")
+              f"load_dict + render + np.array of the same {n} frames), median of {args.seq_repeat}; ratio = median "
+              "over the rounds of\n  wall / that round's floor (the machine's speed drifts between rounds):")
         print(f"  {'setup':<42s} {'wall':>7s} {'ratio':>6s}  runs; [frames s, previews s; per frame and worker: "
               f"render, EXR+PNG, preview ms]")
         notes = {"floor": "2 spawn x 1 thread", "1x2": "in-process, 2 drjit threads, load_dict + render + np.array",
@@ -268,7 +277,9 @@ def main(argv=None) -> int:
                 split = (f"[{tm['workers']} worker(s); {tm['frames_wall']:.2f} s, {tm['previews']:.2f} s; "
                          f"{1e3 * tm['sum_render'] / n:.0f}, {1e3 * tm['sum_exr'] / n:.0f}, "
                          f"{1e3 * tm['sum_preview'] / n:.1f} ms]")
-            print(f"  {label:<42s} {total:6.2f}s {total / floor:5.2f}x  ({', '.join(f'{r[0]:.2f}' for r in runs)}) "
+            ratio = statistics.median(r[0] / f for r, f in zip(runs, floors)) if len(runs) == len(floors) else \
+                total / floor
+            print(f"  {label:<42s} {total:6.2f}s {ratio:5.2f}x  ({', '.join(f'{r[0]:.2f}' for r in runs)}) "
                   f"{split}")
         if args.quick:
             return 0

@@ -41,7 +41,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import walker  # noqa: E402
 from mitsuba_scenes import _dask  # noqa: E402
-from mitsuba_scenes.executors import QUEUE_PER_THREAD, prepare_worker  # noqa: E402
+from mitsuba_scenes.executors import QUEUE_PER_THREAD, frames_per_task  # noqa: E402
+from mitsuba_scenes.worker import prepare_worker  # noqa: E402
 from mitsuba_scenes.render import render_sequence  # noqa: E402
 from mitsuba_scenes.scene import describe  # noqa: E402
 from mitsuba_scenes.strobe import held_frames, strobe_frames, strobe_scene  # noqa: E402
@@ -380,13 +381,16 @@ def _project(args, res, tiny, width, height, tmp) -> None:
           "flight, e.g. one client process per batch; an upper bound on\n    throughput, not measured here): "
           "T = t_start + max(W (F (t_frame + t_ovh) + t_strobe) / N, W (t_fixed + F t_head), W F b / B|S, W F b / D)"
           "\n    (one head process: its CPU is the client's and the scheduler's, as in a LocalCluster).")
+    print("  k = executors.frames_per_task(F, N) frames per Dask task divide the head's per-task cost: "
+          "head = F t_head / k")
     print(f"  {'write_on':<8s} {'N':>5s} {'one walk at a time':>19s} {'dominant':>9s} {'overlapped':>12s} "
           f"{'dominant':>9s}  {'walk: compute':>13s} {'head':>6s} {'link':>6s} {'disk':>6s} {'fixed':>6s}  (s)")
     for mode in ("workers", "client"):
-        ovh, head = modes[mode]["ovh"], modes[mode]["head"]
+        ovh, head1 = modes[mode]["ovh"], modes[mode]["head"]
         u = t_frame + ovh
         link_rate = net if mode == "client" else fs
         for N in slots_list:
+            head = head1 / frames_per_task(F, N)  # the head's cost is per Dask task; k frames a task from 9 slots
             terms = {"compute": max((F * u + t_strobe) / N, t_strobe, u), "head": F * head,
                      "link": F * bytes_f / link_rate, "disk": F * bytes_f / (write_mb_s * 1e6) if mode == "client" else 0}
             dom = max(terms, key=terms.get)
@@ -400,19 +404,22 @@ def _project(args, res, tiny, width, height, tmp) -> None:
                   f"{odom:>9s}  {terms['compute']:13.2f} {terms['head']:6.2f} {terms['link']:6.2f} "
                   f"{terms['disk']:6.2f} {fixed:6.2f}")
     for mode in ("workers", "client"):
-        u, head = t_frame + modes[mode]["ovh"], modes[mode]["head"]
+        u, head1 = t_frame + modes[mode]["ovh"], modes[mode]["head"]
         work = F * u + t_strobe  # core-seconds per walk
         rate = net if mode == "client" else fs
-        limits = {"head CPU": fixed + F * head, "client link" if mode == "client" else "shared folder": F * bytes_f / rate}
-        if mode == "client":
-            limits["client disk"] = F * bytes_f / (write_mb_s * 1e6)
-        first = min(limits, key=lambda k: work / limits[k])
-        per_walk = max(limits[k] for k in limits if k != "head CPU") if len(limits) > 1 else 0.0
-        seq_floor = fixed + max(F * head, per_walk)
-        print(f"  write_on={mode}: overlapped walks are compute-bound up to ~{work / limits[first]:.0f} slots, then "
-              f"the {first} limits (" + ", ".join(f"{k} at {work / v:.0f}" for k, v in limits.items()) +
-              f" slots); one walk at a time tends to t_fixed + max(head, link, disk) = {seq_floor:.2f} s per walk "
-              f"({_hours(W * seq_floor).strip()} for {W:,}) from ~{work / max(seq_floor - fixed, 1e-9):.0f} slots")
+
+        def limits(n: int) -> dict:
+            out = {"head CPU": fixed + F * head1 / frames_per_task(F, n),
+                   "client link" if mode == "client" else "shared folder": F * bytes_f / rate}
+            if mode == "client":
+                out["client disk"] = F * bytes_f / (write_mb_s * 1e6)
+            return out
+
+        bound = next((n for n in range(1, 10001) if work / n < max(limits(n).values())), None)
+        what = "no limit below 10,000 slots" if bound is None else \
+            f"the {max(limits(bound), key=limits(bound).get)} limits from ~{bound} slots"
+        print(f"  write_on={mode}: overlapped walks are compute-bound (k = frames_per_task frames a task), then "
+              f"{what}")
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -66,7 +66,7 @@ KEYS = {
     "start": (str, "steady"), "stop": (str, "steady"),
     "view": (str, "45"), "sweep": (str, None), "fixed": (bool, False),
     "size": ((str, list), "640x480"), "depth": (bool, False), "segment_ids": (bool, False),
-    "cryptomatte": (bool, False), "half": (bool, False), "compression": (str, "zip"), "preview": (bool, True),
+    "cryptomatte": (bool, False), "half": (bool, True), "compression": (str, "zip"), "preview": (bool, True),
     "floor": (bool, True), "png": (bool, False), "ground_truth": (bool, False),
 }
 

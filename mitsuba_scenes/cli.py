@@ -93,8 +93,11 @@ def _add_render_args(p: argparse.ArgumentParser, out_default: str) -> None:
     g.add_argument("--no-floor", action="store_true", help="leave out the floor plane")
     g.add_argument("--compression", default="zip", help="EXR compression: zip (default), zstd, piz, rle, none")
     g = p.add_argument_group("frame files")
-    g.add_argument("--half", action="store_true", help="half-float colour (about 14x smaller; depth and ids "
-                   "stay float32 / uint32); default float32 for renderer regression work")
+    colour = g.add_mutually_exclusive_group()
+    colour.add_argument("--float32", action="store_true", help="float32 colour, for renderer regression work "
+                        "(2.3 MB a 640x480 ZIP frame, about twice the write time); default: half floats (0.19 MB; "
+                        "depth and ids stay float32 / uint32)")
+    colour.add_argument("--half", action="store_true", help="half-float colour (the default)")
     g.add_argument("--cryptomatte", action="store_true", help="add a Cryptomatte layer (CryptoObject00) of the "
                    "16 segments and the floor for the compositor's Cryptomatte node")
     g.add_argument("--layout", default="standard", help="EXR channel names: standard (R,G,B,A, depth.Z, "
@@ -272,7 +275,8 @@ def _frame_file_options(args) -> dict:
         raise ValueError(f"--far-depth must be a finite depth > 0 in metres (e.g. 1e10), got {args.far_depth:g}")
     if args.no_exr and not args.png:
         raise ValueError("--no-exr needs --png (otherwise no frame would be written)")
-    exr_only = [f for f, on in (("--half", args.half), ("--cryptomatte", args.cryptomatte), ("--depth", args.depth),
+    exr_only = [f for f, on in (("--half", args.half), ("--float32", args.float32),
+                                ("--cryptomatte", args.cryptomatte), ("--depth", args.depth),
                                 ("--segment-ids", args.segment_ids)) if on]
     exr_only += [f for f, on in (("--layout", args.layout != "standard"), ("--far-depth", args.far_depth is not None),
                                  ("--owner", args.owner is not None), ("--compression", args.compression != "zip"))
@@ -283,7 +287,8 @@ def _frame_file_options(args) -> dict:
         raise ValueError("--far-depth sets the depth channel's background: it needs --depth")
     if args.owner is not None and not args.owner.strip():
         raise ValueError("--owner must name someone, got an empty string")
-    return {"half": args.half, "cryptomatte": args.cryptomatte, "layout": args.layout, "far_depth": args.far_depth,
+    return {"half": None if args.no_exr else not args.float32, "cryptomatte": args.cryptomatte,
+            "layout": args.layout, "far_depth": args.far_depth,
             "owner": args.owner, "png": args.png, "exr": not args.no_exr}
 
 

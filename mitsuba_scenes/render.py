@@ -28,7 +28,7 @@ import numpy as np
 
 from walker.validation import check_int
 
-from . import _spawn, worker
+from . import _pool, _spawn, worker
 from ._spawn import MainGuardError
 from .executors import FrameFailedError
 from .exr import expected_frame_bytes
@@ -91,17 +91,24 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
     warns when that is fewer than ``workers``). The workers die with this process, even on SIGKILL, and leave
     SIGINT and SIGHUP to it; meanwhile SIGTERM and SIGHUP raise ``_spawn.Terminated`` (a KeyboardInterrupt)
     here, unless the program handles or ignores them (``_spawn.terminating_signals``).
-    On the first failure or interruption the queued jobs are cancelled; jobs that still finished are recorded in
+    A pool that finishes cleanly is kept warm for the next call (``_pool``). On the first failure or
+    interruption the queued jobs are cancelled and the pool shut down; jobs that still finished are recorded in
     ``results`` (so the caller can remove their files) before the error propagates. Workers that could not
     start because they re-ran the caller's unguarded script turn the BrokenProcessPool into a MainGuardError.
     """
     first = jobs[0]
     workers = _spawn.capped_workers(workers, first.scene.camera.width, first.scene.camera.height,
                                     first.depth or first.segment_ids or first.cryptomatte)
-    ctx = _spawn.RecordingSpawnContext()
+    workers = min(workers, len(jobs) + 1)
+
+    def new_pool():
+        ctx = _spawn.RecordingSpawnContext()
+        return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(os.getpid(),)), ctx
+
     with _spawn.terminating_signals():
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs) + 1), mp_context=ctx,
-                                   initializer=_init_worker, initargs=(os.getpid(),))
+        state = _pool.spawn_state()
+        pool, ctx = _pool.take(workers, new_pool)  # the previous render's, if it is still warm
         futures, queue = {}, iter(range(len(jobs)))
 
         def submit(count: int) -> set:
@@ -125,7 +132,9 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
                     if bar is not None:
                         bar.update(1)
                 active |= submit(len(done))
-            return None if strobe_future is None else strobe_future.result()
+            strobe_rgb = None if strobe_future is None else strobe_future.result()
+            _pool.give_back(pool, ctx, workers, state)  # kept warm for the next render (``_pool.POOL_IDLE_S``)
+            return strobe_rgb
         except BaseException as exc:
             pool.shutdown(wait=True, cancel_futures=True)
             for fut, k in futures.items():
@@ -134,14 +143,12 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
             if isinstance(exc, BrokenProcessPool) and (error := _spawn.unguarded_main_error(ctx, workers)):
                 raise error from exc
             raise
-        finally:
-            pool.shutdown(wait=True)
 
 
 def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 480, frames=None, *,
                     workers: int | None = None, depth: bool = False, segment_ids: bool = False,
                     overwrite: bool = False, preview: bool = True, progress: bool = True, floor: bool = True,
-                    strobe_poses: int = 6, gif_fps: float | None = None, compression: str = "zip", half: bool = False,
+                    strobe_poses: int = 6, gif_fps: float | None = None, compression: str = "zip", half=None,
                     far_depth: float | None = None, cryptomatte: bool = False, layout: str = "standard",
                     owner: str | None = None, exr: bool = True, png: bool = False, timings: dict | None = None,
                     executor=None, write_on: str = "workers", **options) -> list[Path]:
@@ -169,9 +176,10 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     strobe_poses : poses in the stroboscopic still, >= 1.
     gif_fps : None: the GIF plays in real time (the motion's frame times in 10 ms steps without drift; every k-th
         frame kept so they are >= 20 ms apart and <= ``GIF_MAX_FRAMES``); a number: its frame rate (<= 50).
-    compression : a key of ``exr.COMPRESSIONS`` ("zip" default; "zstd": ~3x faster, smaller, OpenEXR >= 3.4).
-    half, far_depth, cryptomatte, layout, owner : as ``exr.write_exr``: half-float colour; the depth where nothing
-        is hit (None: inf); a Cryptomatte of segments and floor; ``exr.LAYOUTS`` names; the ``owner`` (None: none).
+    compression : a key of ``exr.COMPRESSIONS`` ("zip" default, zlib level 1; "none": the fastest, the largest).
+    half : None (default) or True: half-float R, G, B, A (0.19 MB a 640x480 ZIP frame); False: float32 (2.3 MB).
+    far_depth, cryptomatte, layout, owner : as ``exr.write_exr``: the depth where nothing is hit (None: inf); a
+        Cryptomatte of segments and floor; ``exr.LAYOUTS`` names; the ``owner`` (None: none).
     exr, png : write the EXR frames; also (or instead) an 8-bit sRGB RGBA PNG per frame (``frame_0000.png``).
     timings : None, or a dict to fill with seconds spent per stage and the frames kept / rendered (``bench/render.py``).
     **options : ``scene.describe`` options (colors, light_intensity, track, distance_m, fov_deg, ...).
@@ -188,9 +196,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     NotADirectoryError for an unusable ``out_dir``: all before any rendering. After a failure or Ctrl-C the
     finished frames stay (each written atomically) for the same call to resume.
     """
-    t_start = time.perf_counter()
-    _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports it
-    bar, progress = (progress, True) if hasattr(progress, "update") else (None, progress)  # a bar of ``batch``
+    t_start, (bar, progress, half) = time.perf_counter(), _defaults(progress, half, exr)
     check_arguments(motion, timings, depth=depth, segment_ids=segment_ids, overwrite=overwrite, preview=preview,
                     progress=progress, floor=floor, exr=exr, png=png, half=half, cryptomatte=cryptomatte)
     view = load_sweep(view) if isinstance(view, Path) else view
@@ -218,6 +224,14 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
     if timings is not None:
         _fill_timings(timings, results, workers, t_start, t_describe, t_render, len(job.kept))
     return job.files(written)
+
+
+def _defaults(progress, half, exr: bool):
+    """(the caller's progress bar or None, ``progress`` as a flag, ``half``: half-float colour unless asked
+    for float32 or no EXR is written); first of all, a spawn worker re-running an unguarded script exits."""
+    _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports it
+    bar, progress = (progress, True) if hasattr(progress, "update") else (None, progress)  # a bar of ``batch``
+    return bar, progress, (bool(exr) if half is None else half)
 
 
 def _where(workers, executor, write_on: str):

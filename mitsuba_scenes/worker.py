@@ -100,6 +100,8 @@ def render_job(job: FrameJob) -> FrameResult:
 
     t0 = time.perf_counter()
     rgba = render_frame(job.scene, alpha=True)  # R, G, B bit-identical to an RGB film; A = ray hit 1 / miss 0
+    if job.half and job.exr:  # what the EXR stores: the PNG and the previews show the same (also when kept)
+        rgba = rgba.astype(np.float16).astype(np.float32)
     rgb = rgba[..., :3]
     t1 = time.perf_counter()
     aux = aux_channels(job.scene, job.depth, job.segment_ids or job.cryptomatte)

@@ -461,7 +461,7 @@ def test_a_file_size_limit_during_an_exr_write_is_one_line(tmp_path):
         resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
 
     run = _walker(["render", "--out", "e", "--size", "32x24", "--steps", "1", "--samples-per-step", "2",
-                   "--no-progress", "--workers", "1"], tmp_path, preexec_fn=limit)
+                   "--no-progress", "--workers", "1", "--float32"], tmp_path, preexec_fn=limit)
     assert run.returncode == 2, run.stderr
     assert run.stderr.strip().splitlines() == ["walker: error: --out 'e': could not write the EXR file: File too large"]
     assert list((tmp_path / "e").iterdir()) == []
@@ -561,3 +561,23 @@ def test_plot_names_the_flag_for_a_bad_suffix_and_out_refuses_a_dangling_link(tm
     link.symlink_to(tmp_path / "nowhere")
     assert main(["render", *TINY, "--out", str(link)]) == 2
     _one_error_line(capsys, "exists and is not a folder (a link to nothing)")
+
+
+@pytest.mark.render
+def test_float32_flag_writes_float32_colour_and_half_is_the_default(tmp_path, capsys):
+    import walker
+    from mitsuba_scenes.exr import read_exr
+    from mitsuba_scenes.mitsuba import render_frame
+    from mitsuba_scenes.scene import describe
+
+    base = ["render", *TINY, "--no-preview", "--frames", "0"]
+    assert main([*base, "--out", str(tmp_path / "f32"), "--float32"]) == 0
+    assert main([*base, "--out", str(tmp_path / "half")]) == 0
+    motion = walker.walk(walker.HumanModel(), 1.3, 1, samples_per_step=25, fps=None)
+    raw = render_frame(describe(motion, 0, "45", 48, 36))
+    assert read_exr(tmp_path / "f32" / "frame_0000.exr").rgb.tobytes() == raw.tobytes()
+    assert read_exr(tmp_path / "half" / "frame_0000.exr").rgb.tobytes() == \
+        raw.astype(np.float16).astype(np.float32).tobytes()
+    capsys.readouterr()
+    assert main([*base, "--out", str(tmp_path / "x"), "--float32", "--half"]) == 2
+    _one_error_line(capsys, "--half", "not allowed with argument --float32")

@@ -181,7 +181,7 @@ def test_an_interrupted_overwrite_leaves_only_the_new_jobs_frames(tmp_path, call
 @pytest.mark.parametrize("kwargs, difference", [
     ({"width": 32, "height": 24}, "size 16x12 there, 32x24 here"),
     ({"view": "side"}, "view 45 there, side here"),
-    ({"half": True}, "half False there, True here"),
+    ({"half": False}, "half True there, False here"),
     ({"frames": [0, 1]}, "frames 0, 1, 2 there, 0, 1 here"),
     ({"png": True}, "frame files EXR there, EXR + PNG here"),
     ({"track": False}, 'scene options {} there, {"track": false} here'),

@@ -44,7 +44,7 @@ def _exr_names(n, frames):
 @pytest.fixture(scope="module")
 def serial_run(motion, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    return out, render_sequence(motion, out, "45", W, H, frames=[0, 1, 2], workers=1, progress=False)
+    return out, render_sequence(motion, out, "45", W, H, frames=[0, 1, 2], workers=1, progress=False, half=False)
 
 
 def test_files_written_and_returned(motion, serial_run):
@@ -95,7 +95,7 @@ def test_strobe_uses_one_fixed_camera_and_several_poses(motion):
 
 def test_two_workers_give_identical_frames(motion, serial_run, tmp_path):
     out1, files1 = serial_run
-    files2 = render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1, 2], workers=2, progress=False)
+    files2 = render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1, 2], workers=2, progress=False, half=False)
     assert _names(files2) == _names(files1)
     for p1, p2 in zip(files1, files2):
         if p1.suffix == ".exr":
@@ -315,7 +315,7 @@ def test_render_sequence_leaves_the_callers_variant_and_log_level(motion, caller
     mi = caller_state
     ref = [render_frame(describe(motion, f, "45", W, H)) for f in (0, 1)]
     state = _become_another_caller(mi)
-    files = render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1], workers=1, progress=False)
+    files = render_sequence(motion, tmp_path, "45", W, H, frames=[0, 1], workers=1, progress=False, half=False)
     assert (mi.variant(), mi.log_level()) == state
     assert [read_exr(p).rgb.tobytes() for p in files[:2]] == [r.tobytes() for r in ref]
 
@@ -468,7 +468,7 @@ def _channel_types(path):
 
 @pytest.mark.parametrize("view, floor", [("side", False), ("45", True)])
 def test_alpha_is_the_figure_and_floor_coverage(motion, tmp_path, view, floor):
-    files = render_sequence(motion, tmp_path, view, W, H, frames=[1], workers=1, floor=floor, segment_ids=True,
+    files = render_sequence(motion, tmp_path, view, W, H, frames=[1], workers=1, half=False, floor=floor, segment_ids=True,
                             preview=False, progress=False)
     im = read_exr(files[0])
     fs = describe(motion, 1, view, W, H, floor=floor)
@@ -531,7 +531,7 @@ def test_standard_attributes_describe_the_camera_and_the_sequence(motion, tmp_pa
 
 
 def test_blender_layout_through_render_sequence(motion, tmp_path):
-    files = render_sequence(motion, tmp_path, "side", W, H, frames=[1], workers=1, depth=True, segment_ids=True,
+    files = render_sequence(motion, tmp_path, "side", W, H, frames=[1], workers=1, half=False, depth=True, segment_ids=True,
                             cryptomatte=True, layout="blender", preview=False, progress=False)
     assert {"ViewLayer.Combined.A", "ViewLayer.Depth.Z", "ViewLayer.IndexOB.X",
             "ViewLayer.CryptoObject00.R"} <= set(_channel_types(files[0]))
@@ -563,7 +563,7 @@ def test_png_frames_beside_or_instead_of_exr(motion, tmp_path):
     from mitsuba_scenes.preview import to_srgb8
 
     both = render_sequence(motion, tmp_path / "both", "side", W, H, frames=[0, 3], workers=1, progress=False,
-                           preview=False, png=True)
+                           preview=False, png=True, half=False)
     assert _names(both) == ["frame_0000.exr", "frame_0000.png", "frame_0003.exr", "frame_0003.png"]
     im = read_exr(both[2])
     with Image.open(both[3]) as png:
@@ -756,3 +756,59 @@ def test_a_frame_beyond_the_coordinate_bound_is_refused_before_the_first_frame(m
     with pytest.raises(ValueError, match="motion frame 5 lies 2e\\+07 m from the origin"):
         render_sequence(far, tmp_path / "f", "45", 16, 12, workers=1, progress=False)
     assert not (tmp_path / "f").exists()
+
+
+def test_half_floats_by_default_and_the_pngs_and_previews_show_what_the_exr_holds(motion, tmp_path):
+    """The default frame is half-float colour; its PNG and the GIF thumbnails are made from those values, so a
+    resumed job (whose previews come from the stored frames) writes the same previews."""
+    from mitsuba_scenes.preview import to_srgb8
+
+    files = render_sequence(motion, tmp_path / "a", "45", W, H, frames=[0, 1, 2], workers=1, progress=False,
+                            png=True)
+    im = read_exr(files[0])
+    raw = render_frame(describe(motion, 0, "45", W, H))
+    assert im.rgb.tobytes() == raw.astype(np.float16).astype(np.float32).tobytes()
+    assert im.rgb.tobytes() != raw.tobytes()  # half, not float32
+    with Image.open(files[1]) as png:
+        np.testing.assert_array_equal(np.asarray(png)[..., :3], to_srgb8(im.rgb))
+    gif = (tmp_path / "a" / PREVIEW_NAMES["gif"]).read_bytes()
+    (tmp_path / "a" / frame_filename(1, motion.n_frames)).unlink()  # resume: frames 0 and 2 kept
+    again = render_sequence(motion, tmp_path / "a", "45", W, H, frames=[0, 1, 2], workers=1, progress=False,
+                            png=True)
+    assert len(again.kept) >= 2 and (tmp_path / "a" / PREVIEW_NAMES["gif"]).read_bytes() == gif
+
+
+def test_the_pool_is_kept_warm_for_the_next_render_and_dropped_after_a_failure(motion, tmp_path, monkeypatch):
+    from mitsuba_scenes import _pool
+
+    _pool.close_pool()
+    render_sequence(motion, tmp_path / "a", "45", W, H, frames=[0, 1, 2], workers=2, progress=False, preview=False)
+    kept = _pool._kept
+    assert kept is not None and kept[2][0] == 2
+    pids = set(kept[0]._processes)
+    render_sequence(motion, tmp_path / "b", "45", W, H, frames=[0, 1, 2], workers=2, progress=False, preview=False)
+    assert _pool._kept[0] is kept[0] and set(kept[0]._processes) == pids  # the same workers rendered it
+    monkeypatch.setenv("WALKER_EXR_ZIP_LEVEL", "6")  # workers keep the environment they started with
+    render_sequence(motion, tmp_path / "env", "45", W, H, frames=[0, 1, 2], workers=2, progress=False, preview=False)
+    assert _pool._kept[0] is not kept[0]
+    monkeypatch.delenv("WALKER_EXR_ZIP_LEVEL")
+    kept = _pool._kept
+    render_sequence(motion, tmp_path / "b2", "45", W, H, frames=[0, 1, 2], workers=2, progress=False, preview=False)
+    assert _pool._kept[0] is not kept[0]  # and back: the environment differs again
+    kept, pids = _pool._kept, set(_pool._kept[0]._processes)
+    procs = list(kept[0]._processes.values())
+    os.kill(procs[0].pid, 9)  # a worker killed from outside: the pool is not used again
+    procs[0].join(10)
+    render_sequence(motion, tmp_path / "c", "45", W, H, frames=[0, 1, 2], workers=2, progress=False, preview=False)
+    assert _pool._kept[0] is not kept[0] and not set(_pool._kept[0]._processes) & pids
+    fresh = list(_pool._kept[0]._processes.values())
+    fs = describe(motion, 0, "45", 16, 12)
+    ok = render_mod._Job(fs, str(tmp_path / "ok.exr"), {}, False, False, False, None, "zip", False)
+    jobs = [ok, dataclasses.replace(ok, path=str(tmp_path / "missing" / "b.exr"))]
+    with pytest.raises(FileNotFoundError):  # a frame that fails in a worker: that pool is shut down, not kept
+        render_mod._run_pool(jobs, None, 2, [None, None], None)
+    assert _pool._kept is None and not any(p.is_alive() for p in fresh)
+    render_sequence(motion, tmp_path / "e", "45", W, H, frames=[0, 1], workers=2, progress=False, preview=False)
+    procs = list(_pool._kept[0]._processes.values())
+    _pool.close_pool()
+    assert _pool._kept is None and not any(p.is_alive() for p in procs)

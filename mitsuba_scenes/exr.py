@@ -262,7 +262,8 @@ def _channels(rgb, alpha, depth, segment_id, cryptomatte, *, half: bool, far_dep
 
 def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte=None,
               attributes: Mapping[str, object] | None = None, overwrite: bool = False, compression: str = "zip",
-              half: bool = False, far_depth: float | None = None, layout: str = "standard") -> Path:
+              half: bool = False, far_depth: float | None = None, layout: str = "standard",
+              durable: bool = True) -> Path:
     """Write one frame to an EXR file atomically (``walker.files.write_atomic``: a temporary file in the same
     folder, moved into place).
 
@@ -282,6 +283,8 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
         float 2-/3-vectors, (3, 3) / (4, 4) matrices, fractions.Fraction = Rational...); structural names such
         as 'channels' or 'compression' are refused.
     overwrite : replace an existing file; otherwise FileExistsError.
+    durable : fsync the file and its folder (``walker.files.write_atomic``); render frames skip it (they are
+        checked when a job resumes).
     compression : one of ``COMPRESSIONS`` (lossless), default "zip". "zip" and "zips" deflate at ``zip_level()``
         (``ZIP_LEVEL`` = 1 unless ``$WALKER_EXR_ZIP_LEVEL`` says otherwise; the library default 4 where
         ``zip_level_supported()`` is False): lossless at any level, see ``ZIP_LEVEL``.
@@ -328,7 +331,7 @@ def write_exr(path, rgb, *, alpha=None, depth=None, segment_id=None, cryptomatte
         with _exr_deflate.DEFLATE.scope(level):  # the headers, made in File.write, take the level: see _DeflateDefault
             _write_file(OpenEXR.File(header, channels, num_threads=threads), tmp, path)
 
-    return write_atomic(path, write, overwrite=overwrite, to_path=True)
+    return write_atomic(path, write, overwrite=overwrite, to_path=True, durable=durable)
 
 
 def _write_file(exr_file, tmp: str, path: Path) -> None:

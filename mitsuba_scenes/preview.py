@@ -62,17 +62,17 @@ def _as_uint8(image, name: str, channels: tuple[int, ...] = (3,)) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([to_srgb8(straight), a8], axis=-1))
 
 
-def write_png(path, image, *, overwrite: bool = False) -> Path:
+def write_png(path, image, *, overwrite: bool = False, durable: bool = True) -> Path:
     """Write an (H, W, 3) or (H, W, 4) image as an 8-bit sRGB PNG (RGB or RGBA): float input is linear
     radiance (premultiplied by its alpha, as in the EXR frames) and gets ``to_srgb8``; uint8 is kept.
 
-    Raises FileExistsError unless ``overwrite`` when ``path`` exists.
+    Raises FileExistsError unless ``overwrite`` when ``path`` exists. ``durable``: as ``walker.files.write_atomic``.
     """
     from PIL import Image
 
     pixels = _as_uint8(image, "image", (3, 4))
     img = Image.fromarray(pixels, mode="RGBA" if pixels.shape[-1] == 4 else "RGB")
-    return write_atomic(path, lambda f: img.save(f, format="PNG"), overwrite=overwrite)
+    return write_atomic(path, lambda f: img.save(f, format="PNG"), overwrite=overwrite, durable=durable)
 
 
 def gif_timing(times_s, *, max_frames: int | None = None, fps: float | None = None) -> tuple[int, list[float]]:

@@ -88,11 +88,14 @@ def box_downscale(rgb: np.ndarray, factor: int) -> np.ndarray:
     if factor == 1:
         return rgb
     h, w = rgb.shape[0] // factor, rgb.shape[1] // factor
-    acc = np.zeros((h, w, 3), dtype=np.float32)
-    for dy in range(factor):  # strided sums: ~5x faster than reshape(...).mean() here
-        for dx in range(factor):
-            acc += rgb[dy:h * factor:factor, dx:w * factor:factor]
-    return acc * np.float32(1.0 / (factor * factor))
+    rows = rgb[0:h * factor:factor, :w * factor].astype(np.float32)  # whole rows first: contiguous, ~30 %
+    for dy in range(1, factor):                                       # faster than pixel by pixel strides
+        rows += rgb[dy:h * factor:factor, :w * factor]
+    acc = rows[:, 0::factor].copy()
+    for dx in range(1, factor):
+        acc += rows[:, dx::factor]
+    acc *= np.float32(1.0 / (factor * factor))
+    return acc
 
 
 def render_job(job: FrameJob) -> FrameResult:
@@ -101,7 +104,7 @@ def render_job(job: FrameJob) -> FrameResult:
     t0 = time.perf_counter()
     rgba = render_frame(job.scene, alpha=True)  # R, G, B bit-identical to an RGB film; A = ray hit 1 / miss 0
     if job.half and job.exr:  # what the EXR stores: the PNG and the previews show the same (also when kept)
-        rgba = rgba.astype(np.float16).astype(np.float32)
+        rgba = rgba.astype(np.float16)
     rgb = rgba[..., :3]
     t1 = time.perf_counter()
     aux = aux_channels(job.scene, job.depth, job.segment_ids or job.cryptomatte)
@@ -113,10 +116,11 @@ def render_job(job: FrameJob) -> FrameResult:
         write_exr(job.path, rgba, depth=aux.get("depth"), segment_id=ids if job.segment_ids else None,
                   cryptomatte=(ids, names) if job.cryptomatte else None, attributes=job.attributes,
                   overwrite=job.overwrite, compression=job.compression, half=job.half, far_depth=job.far_depth,
-                  layout=job.layout)
+                  layout=job.layout, durable=False)  # no fsync: a frame a system crash cut short fails the
+        # job's completeness check (outputs.is_complete) and is rendered again; the manifest is fsync'ed
     if job.png_path is not None:
         try:
-            write_png(job.png_path, rgba, overwrite=job.overwrite)
+            write_png(job.png_path, rgba, overwrite=job.overwrite, durable=False)
         except BaseException:
             if new_exr:  # the frame is one unit: no EXR this call created stays without its PNG
                 Path(job.path).unlink(missing_ok=True)

@@ -146,3 +146,42 @@ def test_overwrite_must_be_a_bool_never_a_truthy_string(tmp_path, overwrite):
 def test_paths_that_are_not_file_names_are_refused(path, match):
     with pytest.raises(ValueError, match=match):
         check_target(path)
+
+
+@pytest.mark.parametrize("to_path", [False, True])
+def test_durable_writes_fsync_the_file_and_folder_and_frames_skip_it(tmp_path, monkeypatch, to_path):
+    synced = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(os.fstat(fd).st_mode), real(fd)))
+
+    def write(f):
+        if to_path:
+            with open(f, "wb") as g:
+                g.write(b"data")
+        else:
+            f.write(b"data")
+
+    write_atomic(tmp_path / "a.bin", write, to_path=to_path)
+    assert [stat.S_ISDIR(m) for m in synced] == [False, True]  # the file, then its folder
+    synced.clear()
+    write_atomic(tmp_path / "b.bin", write, to_path=to_path, durable=False)
+    assert synced == [] and (tmp_path / "b.bin").read_bytes() == b"data"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bin", "b.bin"]  # no temporary either way
+
+
+@pytest.mark.render
+def test_render_frames_are_not_fsynced_but_the_manifest_and_previews_are(tmp_path, monkeypatch, short_walk):
+    from mitsuba_scenes.render import render_sequence
+
+    synced = []
+    real = os.fsync
+
+    def spy(fd):
+        synced.append(os.readlink(f"/proc/self/fd/{fd}"))
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", spy)
+    render_sequence(short_walk, tmp_path, "45", 32, 24, frames=[0, 1], workers=1, progress=False, png=True)
+    names = {os.path.basename(p) for p in synced}
+    assert not any(".frame_" in n or n.startswith("frame_") for n in names), names
+    assert any("walker_job.json" in n for n in names) and any("preview.png" in n for n in names)

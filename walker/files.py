@@ -7,7 +7,8 @@ never replaced, not even one that appears while the new one is written: the fina
 fails if the name exists (on a file system without hard links the name is checked just before an
 ``os.replace``, which leaves a short race). With ``overwrite`` only a regular file is replaced: never a
 folder, a device, a FIFO, a socket or a symbolic link. A failed write leaves nothing behind. Each file is
-flushed with ``fsync``: about 2 ms for a 2.2 MB EXR frame on the development machine.
+flushed with ``fsync`` unless ``durable=False`` (render frames, which a resumed job checks: the flush
+cost a worker 4-10 ms of waiting per 640x480 frame on the development machine).
 """
 
 from __future__ import annotations
@@ -75,7 +76,8 @@ def check_target(path, overwrite: bool = False) -> Path:
     return path
 
 
-def write_atomic(path, write: Callable, *, overwrite: bool = False, to_path: bool = False) -> Path:
+def write_atomic(path, write: Callable, *, overwrite: bool = False, to_path: bool = False,
+                 durable: bool = True) -> Path:
     """Call ``write`` on a temporary file next to ``path``, then move the finished file to ``path``.
 
     Parameters
@@ -85,6 +87,10 @@ def write_atomic(path, write: Callable, *, overwrite: bool = False, to_path: boo
     overwrite : replace an existing regular file.
     to_path : pass ``write`` the temporary file's name (str) instead of an open file, for writers that open
         files themselves (OpenEXR); the file exists, empty, when ``write`` is called.
+    durable : flush the file and its folder to disk (``fsync``) so that it survives a power loss or a crash of
+        the system; False leaves that to the operating system (the file is still complete or absent for every
+        process, also after this one is killed), for files whose reader checks them after a crash (render frames:
+        a resumed job renders a frame again that its completeness check finds short).
 
     Returns
     -------
@@ -97,20 +103,23 @@ def write_atomic(path, write: Callable, *, overwrite: bool = False, to_path: boo
         if to_path:
             os.close(fd)
             write(str(tmp))
-            fd = os.open(tmp, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
+            if durable:
+                fd = os.open(tmp, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
         else:
             with os.fdopen(fd, "wb") as f:
                 write(f)
                 f.flush()
-                os.fsync(f.fileno())
+                if durable:
+                    os.fsync(f.fileno())
         _publish(tmp, path, overwrite)
     finally:
         tmp.unlink(missing_ok=True)
-    _fsync_folder(path.parent if str(path.parent) else Path("."))
+    if durable:
+        _fsync_folder(path.parent if str(path.parent) else Path("."))
     return path
 
 

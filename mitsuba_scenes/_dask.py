@@ -51,13 +51,13 @@ def _takes_n_workers(client: Client) -> bool:
 @contextlib.contextmanager
 def local_client(n_workers: int, *, host: str = LOCAL_HOST):
     """A ``LocalCluster`` of ``n_workers`` processes with one thread each, listening on ``host`` only, its scratch
-    folder a temporary one (removed afterwards), its HTTP server on a free port of ``host``; yields its client. Closed on the way out, also
-    after an error or Ctrl-C."""
+    folder a temporary one (removed afterwards), its HTTP server on a free port of ``host``; yields its client.
+    Closed on the way out, also after an error or Ctrl-C."""
     scratch = tempfile.mkdtemp(prefix="walker-dask-")
     try:
         with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host=host,
-                          dashboard_address=f"{host}:0", local_directory=scratch, silence_logs=logging.ERROR) as cluster, \
-                Client(cluster) as client:
+                          dashboard_address=f"{host}:0", local_directory=scratch,
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
             yield client
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

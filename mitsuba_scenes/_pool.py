@@ -3,7 +3,8 @@
 Starting a spawn pool costs each worker a Python start-up and the import of Mitsuba: 0.6-0.7 s a call on the
 2-core machine, 7-8 % of a 100-frame 640x480 sequence (``bench/render.py``). A pool that finished its work
 cleanly is kept for the next call with the same number of workers and the same umask, working folder,
-environment and ``sys.path`` (what its workers took from this process when they started), for :data:`POOL_IDLE_S` seconds; after
+environment and ``sys.path`` (what its workers took from this process when they started), for
+:data:`POOL_IDLE_S` seconds; after
 that, at interpreter exit, or through :func:`close_pool`, its workers are shut down. A pool whose render
 failed or was interrupted is never kept. The workers still die with this process (``_spawn.init_worker``).
 """

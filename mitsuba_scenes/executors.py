@@ -141,11 +141,11 @@ def run_executor(jobs, strobe, where: Remote, results: list, bar):
             raise FrameFailedError(f"frame {job.scene.frame} failed {failures[k]} times; last error {_one_line(error)}")
         return submit([k])
 
-    strobe_future = None if strobe is None else pool.submit(remote_strobe, strobe)
-    active = set()
-    while len(active) < max(2, QUEUE_PER_THREAD * slots) and (ks := _take(queue, per_task)):
-        active.add(submit(ks))
+    strobe_future, active = None, set()
     try:
+        strobe_future = None if strobe is None else pool.submit(remote_strobe, strobe)
+        while len(active) < max(2, QUEUE_PER_THREAD * slots) and (ks := _take(queue, per_task)):
+            active.add(submit(ks))
         while active:
             done, active = cf.wait(active, return_when=cf.FIRST_COMPLETED)
             for fut in done:

@@ -132,7 +132,8 @@ class _Subset(Sequence):
         return [self[j] for j in range(*i.indices(len(self)))] if isinstance(i, slice) else self._jobs[self._ks[i]]
 
 
-def frame_scene(motion, frame: int, per_frame: tuple, width: int, height: int, floor: bool, options: dict) -> FrameScene:
+def frame_scene(motion, frame: int, per_frame: tuple, width: int, height: int, floor: bool,
+                options: dict) -> FrameScene:
     """The scene of motion frame ``frame`` as a render describes it: ``per_frame`` is its (view, shot options,
     label) from ``outputs.resolve_frames``; ``options`` the render's ``scene.describe`` options."""
     view, opts, label = per_frame

@@ -56,7 +56,7 @@ def _identity(x):
 
 
 def _task_cost(scenes, strobe) -> tuple:
-    """In a worker: medians over ``scenes`` of (wall, CPU) seconds of one frame's own work as ``render._render_job``
+    """In a worker: medians over ``scenes`` of (wall, CPU) seconds of one frame's own work as ``worker.render_job``
     does it (RGBA render, ZIP EXR write, GIF thumbnail), then (wall, CPU) of the strobe still. CPU is this
     process's (drjit's thread included), so that the projection's cores are not slowed by this machine's load."""
     import os as _os

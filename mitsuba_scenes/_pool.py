@@ -22,7 +22,7 @@ __all__ = ["POOL_IDLE_S", "take", "give_back", "close_pool", "spawn_state"]
 POOL_IDLE_S = 30.0
 
 _lock = threading.Lock()
-_kept: tuple | None = None  # (pool, context, workers, owner pid)
+_kept: tuple | None = None  # (pool, context, (workers, spawn state), owner pid)
 _timer: threading.Timer | None = None
 
 
@@ -35,28 +35,29 @@ def spawn_state() -> tuple:
 
 
 def take(workers: int, make) -> tuple:
-    """(pool, context): the kept pool if it has ``workers`` workers, belongs to this process, all of them live
-    and the process is as it was when they started (``spawn_state``); else ``make()``'s (the kept one, if any,
-    shut down)."""
+    """(pool, context, key): the kept pool if it has ``workers`` workers, belongs to this process, all of them
+    live and the process is as it was when they started (``spawn_state``); else ``make()``'s (the kept one, if
+    any, shut down). ``key`` goes back with the pool to :func:`give_back`."""
     global _kept
+    key = (workers, spawn_state())
     with _lock:
         _cancel_timer()
         kept, _kept = _kept, None
     if kept is not None:
-        pool, ctx, key, pid = kept
-        if key == (workers, spawn_state()) and pid == os.getpid() and _alive(pool):
-            return pool, ctx
+        pool, ctx, kept_key, pid = kept
+        if kept_key == key and pid == os.getpid() and _alive(pool):
+            return pool, ctx, key
         _shutdown(kept)
-    return make()
+    return (*make(), key)
 
 
-def give_back(pool, ctx, workers: int, state: tuple) -> None:
-    """Keep ``pool`` (which finished its work, its workers started in ``state``) for the next render, for
+def give_back(pool, ctx, key: tuple) -> None:
+    """Keep ``pool`` (which finished its work; ``key`` from :func:`take`) for the next render, for
     ``POOL_IDLE_S`` seconds."""
     global _kept, _timer
     with _lock:
         _cancel_timer()
-        old, _kept = _kept, (pool, ctx, (workers, state), os.getpid())
+        old, _kept = _kept, (pool, ctx, key, os.getpid())
         _timer = threading.Timer(POOL_IDLE_S, close_pool)
         _timer.daemon = True
         _timer.start()

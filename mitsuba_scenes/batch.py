@@ -51,6 +51,8 @@ from pathlib import Path
 
 from walker.files import write_atomic
 
+from .sweeps import BUILTIN_SWEEPS
+
 __all__ = ["batch", "load_batch", "plan_batch", "SequenceSpec", "BATCH_MANIFEST", "FORMAT", "KEYS"]
 
 #: The batch manifest's name, in the batch folder.
@@ -115,10 +117,8 @@ def load_batch(source, *, base: Path | None = None) -> list[SequenceSpec]:
         path = Path(source)
         if not path.is_file():
             raise FileNotFoundError(f"no batch file at {str(path)!r}")
-        try:
-            import tomllib
-        except ModuleNotFoundError:  # Python 3.10
-            import tomli as tomllib
+        from .sweeps import tomllib  # tomli on Python 3.10
+
         try:
             doc = tomllib.loads(path.read_text(encoding="utf-8"))
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -163,7 +163,7 @@ def load_batch(source, *, base: Path | None = None) -> list[SequenceSpec]:
             seen[label] = i
             params = {k: v for k, (_, v) in KEYS.items()}
             params.update(defaults, **table, **values)
-            if params["sweep"] is not None and base is not None and params["sweep"] not in ("45", "side") \
+            if params["sweep"] is not None and base is not None and params["sweep"] not in BUILTIN_SWEEPS \
                     and not Path(params["sweep"]).is_absolute():
                 params["sweep"] = str(Path(base) / params["sweep"])
             specs.append(SequenceSpec(label, params))
@@ -216,7 +216,8 @@ class _Planned:
     motion: object
     view: object
     size: tuple[int, int]
-    kwargs: dict
+    kwargs: dict  # render_sequence's frame-file keywords
+    options: dict  # scene.describe options (the render's and the ground truth's)
 
 
 def _plan(spec: SequenceSpec) -> _Planned:
@@ -243,9 +244,7 @@ def _plan(spec: SequenceSpec) -> _Planned:
         raise ValueError(f"sequence {spec.name!r}: {exc}") from None
     kwargs = {k: p[k] for k in ("depth", "segment_ids", "cryptomatte", "half", "compression", "preview", "floor",
                                 "png")}
-    if p["fixed"]:
-        kwargs["track"] = False
-    return _Planned(spec, _motion(spec, min_frames), view, size, kwargs)
+    return _Planned(spec, _motion(spec, min_frames), view, size, kwargs, {"track": False} if p["fixed"] else {})
 
 
 def plan_batch(specs) -> list[tuple[str, int, tuple[int, int]]]:
@@ -315,8 +314,8 @@ def batch(spec, out_dir, *, executor=None, write_on: str = "workers", workers: i
     Raises ValueError (naming the sequence and key) before anything renders; after a failure or Ctrl-C what is
     complete stays and the same call resumes.
     """
-    from . import executors, render
-    from ._spawn import RecordingSpawnContext, capped_workers, terminating_signals
+    from ._spawn import capped_workers, terminating_signals
+    from .executors import where_to_render
     from .job import _lock, _unlock
     from .outputs import check_out_dir
 
@@ -325,10 +324,7 @@ def batch(spec, out_dir, *, executor=None, write_on: str = "workers", workers: i
         raise ValueError("spec must be a batch TOML file, its dict, or a non-empty list of SequenceSpec")
     out = check_out_dir(out_dir)
     planned = [_plan(s) for s in specs]  # every walk and parameter checked before anything renders
-    if executor is not None and workers is not None:
-        raise ValueError(f"pass workers (a local pool) or executor, not both (got workers={workers})")
-    executors.check_write_on(write_on)
-    remote = None if executor is None else executors.remote(executor, write_on)
+    workers, remote = where_to_render(workers, executor, write_on)
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)
     try:
@@ -346,7 +342,7 @@ def batch(spec, out_dir, *, executor=None, write_on: str = "workers", workers: i
                 n = capped_workers(workers or os.cpu_count() or 1, *widest.size, True)
                 if n > 1:
                     stack.enter_context(terminating_signals())
-                    executor = stack.enter_context(_warm_pool(n, RecordingSpawnContext(), render._init_worker))
+                    executor = stack.enter_context(_pool_of(n))
                     write_on = "workers"
             if executor is None or (remote is not None and remote.in_process):  # Mitsuba here: one at a time
                 k = 1
@@ -358,7 +354,7 @@ def batch(spec, out_dir, *, executor=None, write_on: str = "workers", workers: i
             if progress:
                 from tqdm import tqdm
 
-                total = sum(_n_frames(p) for p in planned)
+                total = sum(e["frames_total"] for e in entries.values())
                 bar = stack.enter_context(tqdm(total=total, unit="frame", desc=f"batch {out}", leave=True))
             shared = _SharedBar(bar, stop)
             try:
@@ -391,10 +387,11 @@ def _n_frames(p: _Planned) -> int:
 
 
 @contextlib.contextmanager
-def _warm_pool(n: int, ctx, initializer):
-    from concurrent.futures import ProcessPoolExecutor
+def _pool_of(n: int):
+    """The batch's one spawn pool of ``n`` render workers (``render.spawn_pool``), shut down afterwards."""
+    from .render import spawn_pool
 
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=initializer, initargs=(os.getpid(),))
+    pool = spawn_pool(n)[0]
     try:
         yield pool
     finally:
@@ -414,18 +411,17 @@ def _run_all(planned, out, executor, write_on, overwrite, bar, stop, side_by_sid
         try:
             files = render_sequence(p.motion, folder, p.view, *p.size, executor=executor, write_on=write_on,
                                     workers=1 if executor is None else None, overwrite=overwrite, progress=bar,
-                                    timings=timings, **p.kwargs)
+                                    timings=timings, **p.kwargs, **p.options)
         except BaseException as exc:
             entry["status"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
             entry["error"] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
             raise
-        kept_frames = sum(1 for f in files.kept if f.suffix in (".exr", ".png") and f.name.startswith("frame_"))
+        kept_frames = len({f.stem for f in files.kept if f.name.startswith("frame_")})  # EXR + PNG: one frame
         if kept_frames:
             bar.update(kept_frames)
         entry.pop("error", None)
         entry["frames"] = [_file_entry(f, out, old_files) for f in files if f.name.startswith("frame_")]
         entry["previews"] = [f.relative_to(out).as_posix() for f in files if not f.name.startswith("frame_")]
-        entry["frames_total"] = _n_frames(p)
         entry["timings_s"] = {k: v for k, v in timings.items() if isinstance(v, (int, float))}
         if p.spec.params["ground_truth"]:
             gt = _write_ground_truth(p, folder)
@@ -456,8 +452,7 @@ def _write_ground_truth(p: _Planned, folder: Path) -> Path:
     from .outputs import frame_filename, resolve_frames
 
     idx, per_frame = resolve_frames(p.motion, p.view, None)
-    options = {"track": False} if p.spec.params["fixed"] else {}
-    scenes = [frame_scene(p.motion, f, v, *p.size, p.spec.params["floor"], options) for f, v in zip(idx, per_frame)]
+    scenes = [frame_scene(p.motion, f, v, *p.size, p.spec.params["floor"], p.options) for f, v in zip(idx, per_frame)]
     doc = ground_truth.sequence_ground_truth(p.motion, scenes, [frame_filename(f, p.motion.n_frames) for f in idx])
     path = folder / ground_truth.GROUND_TRUTH_NAME
     ground_truth.write_ground_truth(path, doc, overwrite=True)

@@ -9,7 +9,7 @@ Where the files are written is the job's choice (``write_on``):
   frame it cannot see there fails the job at once, naming ``write_on="client"``.
 - ``"client"``: each worker encodes its frame into a private temporary folder and sends the bytes back; the
   client writes them (atomically, as everywhere). For clusters without a shared folder; costs the transfer
-  (about 2.3 MB a 640x480 float32 ZIP frame, 0.16 MB with ``half``).
+  (about 0.19 MB a 640x480 half-float ZIP frame, 2.3 MB float32).
 
 On a Dask cluster a plugin (``_dask.WalkerWorkerPlugin``) selects the variant and one drjit thread in each
 worker process (drjit sizes its pool from the core count and ignores ``OMP_NUM_THREADS``); a worker that dies
@@ -26,11 +26,12 @@ import dataclasses
 import os
 
 from walker.files import write_atomic
+from walker.validation import check_int
 
 from .worker import FrameError, prepare_worker, remote_frames, remote_strobe
 
 __all__ = ["FrameFailedError", "FrameError", "WRITE_ON", "MAX_ATTEMPTS", "Remote", "remote", "is_dask_client",
-           "prepare_worker", "run_executor", "check_write_on", "frames_per_task", "TASK_SLOTS"]
+           "prepare_worker", "run_executor", "check_write_on", "frames_per_task", "TASK_SLOTS", "where_to_render"]
 
 #: Where the frames of an executor job are written: by the workers (shared folder) or by the client.
 WRITE_ON: tuple[str, ...] = ("workers", "client")
@@ -91,6 +92,16 @@ def remote(executor, write_on: str = "workers") -> Remote:
                      f"(e.g. ProcessPoolExecutor), got {type(executor).__name__}")
 
 
+def where_to_render(workers, executor, write_on: str) -> tuple[int | None, Remote | None]:
+    """(``workers`` checked: None or in [1, 64], the :class:`Remote` of ``executor`` or None) for
+    ``render_sequence`` and ``batch``; ValueError for both given or a bad ``write_on``."""
+    workers = None if workers is None else check_int(workers, 1, "workers", 64)
+    if executor is not None and workers is not None:
+        raise ValueError(f"pass workers (a local pool) or executor, not both (got workers={workers})")
+    check_write_on(write_on)
+    return workers, None if executor is None else remote(executor, write_on)
+
+
 def _deliver(job, outcome) -> object:
     """The frame's result on the client: write the bytes a worker sent, or check that the files a worker
     wrote are there (a worker without the shared folder wrote them elsewhere)."""
@@ -98,7 +109,8 @@ def _deliver(job, outcome) -> object:
     if data is not None:
         for path in result.files:
             payload = data[path.suffix]
-            write_atomic(path, lambda f: f.write(payload), overwrite=True)  # the job's name, freed for it
+            # the job's name, freed for it; no fsync, as a worker's frame (worker.render_job)
+            write_atomic(path, lambda f: f.write(payload), overwrite=True, durable=False)
         return result
     missing = [p for p in result.files if not p.is_file()]
     if missing:

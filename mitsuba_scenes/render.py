@@ -17,6 +17,7 @@ job (``mitsuba_scenes.job``), which the same call resumes after an interruption.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import time
@@ -26,11 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from walker.validation import check_int
-
 from . import _pool, _spawn, worker
 from ._spawn import MainGuardError
-from .executors import FrameFailedError
+from .executors import FrameFailedError, where_to_render
 from .exr import expected_frame_bytes
 from .frame_jobs import GIF_MAX_WIDTH, FrameJobs
 from .frame_jobs import FrameJob as _Job
@@ -84,6 +83,14 @@ def _init_worker(parent: int | None = None) -> None:
     worker.prepare_worker()
 
 
+def spawn_pool(workers: int) -> tuple[ProcessPoolExecutor, _spawn.RecordingSpawnContext]:
+    """(a spawn pool of ``workers`` render workers, its context): they die with this process, leave SIGINT and
+    SIGHUP to it and render with one drjit thread each (``_init_worker``)."""
+    ctx = _spawn.RecordingSpawnContext()
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                               initargs=(os.getpid(),)), ctx
+
+
 def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results: list, bar) -> np.ndarray | None:
     """Render ``jobs`` in a spawn pool, filling ``results`` in place; return the strobe image (or None).
 
@@ -100,15 +107,8 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
     workers = _spawn.capped_workers(workers, first.scene.camera.width, first.scene.camera.height,
                                     first.depth or first.segment_ids or first.cryptomatte)
     workers = min(workers, len(jobs) + 1)
-
-    def new_pool():
-        ctx = _spawn.RecordingSpawnContext()
-        return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                                   initargs=(os.getpid(),)), ctx
-
     with _spawn.terminating_signals():
-        state = _pool.spawn_state()
-        pool, ctx = _pool.take(workers, new_pool)  # the previous render's, if it is still warm
+        pool, ctx, key = _pool.take(workers, lambda: spawn_pool(workers))  # the last render's, if still warm
         futures, queue = {}, iter(range(len(jobs)))
 
         def submit(count: int) -> set:
@@ -133,7 +133,7 @@ def _run_pool(jobs: list[_Job], strobe: FrameScene | None, workers: int, results
                         bar.update(1)
                 active |= submit(len(done))
             strobe_rgb = None if strobe_future is None else strobe_future.result()
-            _pool.give_back(pool, ctx, workers, state)  # kept warm for the next render (``_pool.POOL_IDLE_S``)
+            _pool.give_back(pool, ctx, key)  # kept warm for the next render (``_pool.POOL_IDLE_S``)
             return strobe_rgb
         except BaseException as exc:
             pool.shutdown(wait=True, cancel_futures=True)
@@ -205,7 +205,7 @@ def render_sequence(motion, out_dir, view="45", width: int = 640, height: int = 
                                                           depth=depth, exr=exr, **exr_opts)
     out = check_out_dir(out_dir)
     idx, per_frame = _resolve_frames(motion, view, frames)
-    workers, remote = _where(workers, executor, write_on)
+    workers, remote = where_to_render(workers, executor, write_on)
     paths, previews = plan_outputs(out, motion, idx, preview, exr, png)
     gif_step, gif_durations = _gif_timing(motion, idx, gif_fps)
     jobs = FrameJobs(motion, idx, per_frame, paths, width, height, floor, options, gif_step, depth=depth,
@@ -232,17 +232,6 @@ def _defaults(progress, half, exr: bool):
     _spawn.exit_if_preparing()  # a spawn worker re-running an unguarded script: quiet, the parent reports it
     bar, progress = (progress, True) if hasattr(progress, "update") else (None, progress)  # a bar of ``batch``
     return bar, progress, (bool(exr) if half is None else half)
-
-
-def _where(workers, executor, write_on: str):
-    """(``workers`` checked, the ``executors.Remote`` of ``executor`` or None), ``write_on`` checked."""
-    from . import executors
-
-    workers = None if workers is None else check_int(workers, 1, "workers", 64)
-    if executor is not None and workers is not None:
-        raise ValueError(f"pass workers (a local pool) or executor, not both (got workers={workers})")
-    executors.check_write_on(write_on)
-    return workers, None if executor is None else executors.remote(executor, write_on)
 
 
 def _size_note(n_frames: int, width: int, height: int, depth: bool, segment_ids: bool, compression: str,
@@ -332,9 +321,8 @@ def _run(jobs: list[_Job], strobe: FrameScene | None, workers, results: list, pr
         if not isinstance(workers, int):
             from .executors import run_executor
 
-            if not workers.in_process:  # no Mitsuba here: sequences may run side by side in threads (``batch``)
-                return run_executor(jobs, strobe, workers, results, bar)
-            with variant_scope():  # an executor of threads renders in this process
+            # an executor of threads renders in this process; else no Mitsuba here (``batch`` runs side by side)
+            with variant_scope() if workers.in_process else contextlib.nullcontext():
                 return run_executor(jobs, strobe, workers, results, bar)
         if workers > 1:
             return _run_pool(jobs, strobe, workers, results, bar)

@@ -130,7 +130,7 @@ def render_job(job: FrameJob) -> FrameResult:
     thumb = None if job.thumb_factor is None else to_srgb8(box_downscale(rgb, job.thumb_factor))
     t4 = time.perf_counter()
     return FrameResult(job.path if job.exr else None, thumb, full,
-                   {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3}, job.png_path)
+                       {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3}, job.png_path)
 
 
 def render_strobe(scene: FrameScene) -> np.ndarray:
@@ -148,16 +148,15 @@ def remote_frame(job, send_bytes: bool):
     temporary folder, returning the files' bytes too. Returns (FrameResult, {suffix: bytes} or None, where)."""
     from .mitsuba import ensure_variant
 
-    run = globals()["render_job"]  # looked up at call time: tests replace it inside the workers
     try:
         ensure_variant()
         if not send_bytes:
-            return run(job), None, _where()
+            return render_job(job), None, _where()  # a module global, looked up now: tests replace it
         tmp = Path(tempfile.mkdtemp(prefix="walker-frame-"))
         try:
             local = dataclasses.replace(job, path=str(tmp / Path(job.path).name), overwrite=True,
                                         png_path=None if job.png_path is None else str(tmp / Path(job.png_path).name))
-            result = run(local)
+            result = render_job(local)
             data = {Path(p).suffix: p.read_bytes() for p in result.files}
         finally:
             shutil.rmtree(tmp, ignore_errors=True)

@@ -148,23 +148,15 @@ def test_paths_that_are_not_file_names_are_refused(path, match):
         check_target(path)
 
 
-@pytest.mark.parametrize("to_path", [False, True])
-def test_durable_writes_fsync_the_file_and_folder_and_frames_skip_it(tmp_path, monkeypatch, to_path):
+@pytest.mark.parametrize("kw, write", _writers(b"data"), ids=["file", "path"])
+def test_durable_writes_fsync_the_file_and_folder_and_not_durable_ones_do_not(tmp_path, monkeypatch, kw, write):
     synced = []
     real = os.fsync
     monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(os.fstat(fd).st_mode), real(fd)))
-
-    def write(f):
-        if to_path:
-            with open(f, "wb") as g:
-                g.write(b"data")
-        else:
-            f.write(b"data")
-
-    write_atomic(tmp_path / "a.bin", write, to_path=to_path)
+    write_atomic(tmp_path / "a.bin", write, **kw)
     assert [stat.S_ISDIR(m) for m in synced] == [False, True]  # the file, then its folder
     synced.clear()
-    write_atomic(tmp_path / "b.bin", write, to_path=to_path, durable=False)
+    write_atomic(tmp_path / "b.bin", write, **kw, durable=False)
     assert synced == [] and (tmp_path / "b.bin").read_bytes() == b"data"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.bin", "b.bin"]  # no temporary either way
 

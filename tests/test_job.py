@@ -53,7 +53,7 @@ def _frames(n: int, frames, suffix: str = ".exr") -> list[str]:
 
 
 class _Calls:
-    """The frames ``_render_job`` was asked for; ``fail_at`` = k raises ``error`` at the k-th call (1-based)."""
+    """The frames ``worker.render_job`` was asked for; ``fail_at`` = k raises ``error`` at the k-th call (1-based)."""
 
     def __init__(self):
         self.names: list[str] = []

@@ -11,10 +11,14 @@ The floor: a warmed pool of 2 spawn processes with 1 drjit thread each (``dr.set
 render_sequence's workers), each task ``mi.load_dict`` + ``mi.render`` + ``np.array`` of one of the same frames
 (the scene dict is built in the worker from the picklable FrameScene: ~1 ms; Mitsuba's dicts do not pickle).
 render_sequence's wall time includes what a caller waits for: describing the frames, starting its pool
-(~0.3-0.4 s), writing the files and the previews. Sequence rows are medians of ``--seq-repeat`` runs, the
-setups taken in turn in every round (so a noisy moment spreads over all of them), each run listed.
-``--quick``: 3 repeats per split, 1 run per sequence setup, no aov and no workers-1-vs-2 sweep (~1.5 min
-where the floor takes 5.3 s; the full run ~5 min).
+(~0.3-0.4 s), writing the files and the previews. The cold row is a process's first render (the command
+line); the defaults row follows it with the pool that call kept warm (``mitsuba_scenes._pool``: any later
+render in the process, a batch, a notebook). Every run is taken between two runs of the floor, and its ratio
+is against their mean: this shared machine's speed drifts by up to 10-15 % over minutes. A second floor runs
+with the render workers' malloc settings (``worker.reuse_freed_memory``, ~5-10 % faster renders): the "like"
+column is against it, like for like. Rows are medians over ``--seq-repeat`` rounds, every setup once per
+round, each run listed. ``--quick``: 3 repeats per split, 1 round, no aov and no workers-1-vs-2 sweep (~4
+min); the full run ~12 min.
 """
 
 from __future__ import annotations
@@ -38,12 +42,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import walker  # noqa: E402
 from mitsuba_scenes import reference  # noqa: E402
 from mitsuba_scenes.exr import ZIP_LEVEL, ZIP_LEVEL_ENV, write_exr, zip_level_supported  # noqa: E402
-from mitsuba_scenes.mitsuba import ensure_variant, render_frame, scene_dict_from  # noqa: E402
-from mitsuba_scenes.preview import to_srgb8  # noqa: E402
+from mitsuba_scenes.mitsuba import ensure_variant, render_frame, scene_dict_from, to_half  # noqa: E402
+from mitsuba_scenes.preview import thumbnail  # noqa: E402
 from mitsuba_scenes._pool import close_pool  # noqa: E402
 from mitsuba_scenes.render import aux_channels, default_workers, render_sequence  # noqa: E402
-from mitsuba_scenes.worker import box_downscale  # noqa: E402
 from mitsuba_scenes.scene import describe  # noqa: E402
+from mitsuba_scenes.worker import reuse_freed_memory  # noqa: E402
 
 
 def _median_cpu_ms(fn, repeat: int) -> float:
@@ -96,6 +100,12 @@ def _floor_init() -> None:
     dr.set_thread_count(1)
 
 
+def _floor_init_malloc() -> None:
+    """As ``_floor_init``, with the render pool workers' malloc settings (``worker.reuse_freed_memory``)."""
+    _floor_init()
+    reuse_freed_memory()
+
+
 def _floor_task(fs) -> tuple:
     """One floor task: load, render and convert one frame; nothing big travels back."""
     import mitsuba as mi
@@ -121,19 +131,23 @@ def _in_process(scenes) -> float:
     return time.perf_counter() - t
 
 
+#: The floor's row with the render pool workers' malloc settings (``worker.reuse_freed_memory``).
+MALLOC_FLOOR = "floor, render workers' malloc settings"
+
 #: The defaults with the render pool started inside the call (a process's first render; the command line).
 COLD = "defaults, cold (pool started in the call)"
 
 #: render_sequence setups against the floor: (label, keyword arguments, $WALKER_EXR_ZIP_LEVEL or None).
 _SETUPS = (
-    ("defaults (half, zip level 1)", {}, None),
     (COLD, {}, None),
+    ("defaults (half, zip level 1)", {}, None),  # with the pool the call before kept warm (``_pool``)
     ("half=False (float32 zip level 1)", {"half": False}, None),
     ("float32, zip level 4 (before)", {"half": False}, "-1"),
     ("compression='zstd'", {"compression": "zstd"}, None),
     ("compression='none'", {"compression": "none"}, None),
     ("compression='none', float32", {"compression": "none", "half": False}, None),
     ("preview=False", {"preview": False}, None),
+    ("compression='none', preview=False", {"compression": "none", "preview": False}, None),
     ("workers=1 (in-process, 2 drjit threads)", {"workers": 1}, None),
 )
 
@@ -185,7 +199,6 @@ def main(argv=None) -> int:
     _row("mi.render (bare, 2 threads)", bare)
     img = mi.render(scene)
     _row("np.array(image)", _median_ms(lambda: np.array(img, dtype=np.float32), args.repeat))
-    rgb = np.array(img, dtype=np.float32)
     tmp = Path(tempfile.mkdtemp(prefix="walker_bench_"))
     try:
         rgba = render_frame(fs, alpha=True)  # the RGBA frame render_sequence writes
@@ -204,7 +217,10 @@ def main(argv=None) -> int:
         _row(f"EXR write (zip, level {ZIP_LEVEL}, RGB without A)",
              _median_cpu_ms(lambda: write_exr(f, rgba[..., :3], overwrite=True), max(args.repeat, 5)),
              f"{f.stat().st_size / 1e6:.3f} MB")
-        _row("preview (tone map GIF thumbnail)", _median_ms(lambda: to_srgb8(box_downscale(rgb, 2)), args.repeat))
+        _row("float16 colour: numpy astype", _median_ms(lambda: rgba.astype(np.float16), args.repeat))
+        _row("float16 colour: mitsuba.to_half [used]", _median_ms(lambda: to_half(rgba), args.repeat), "(bit-identical)")
+        rgba16 = to_half(rgba)
+        _row("GIF thumbnail (preview.thumbnail, 2x2)", _median_ms(lambda: thumbnail(rgba16, 2), args.repeat))
         dr.set_thread_count(1)
         mi.render(scene)
         _row("mi.render, 1 drjit thread", _median_ms(lambda: mi.render(scene), args.repeat))
@@ -239,36 +255,50 @@ def main(argv=None) -> int:
             return time.perf_counter() - t0
 
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(2, mp_context=ctx, initializer=_floor_init) as floor_pool:
+        with ProcessPoolExecutor(2, mp_context=ctx, initializer=_floor_init) as floor_pool, \
+                ProcessPoolExecutor(2, mp_context=ctx, initializer=_floor_init_malloc) as malloc_pool:
             _floor(floor_pool, scenes[:4])  # starts and warms both workers
-            rows: dict[str, list] = {"floor": [], "1x2": [], "1x2 preloaded": []}
-            rows.update({label: [] for label, _, _ in _SETUPS})
-            for _ in range(args.seq_repeat):  # rounds: every setup once per round
-                rows["floor"].append((_floor(floor_pool, scenes), None))
-                rows["1x2"].append((_in_process(scenes), None))
-                rows["1x2 preloaded"].append((bare_sequence(), None))
-                for label, kwargs, level in _SETUPS:
+            _floor(malloc_pool, scenes[:4])
+
+            def sequence(kwargs, level, cold):
+                def run():
                     out = tmp / "seq"
                     shutil.rmtree(out, ignore_errors=True)
                     tm: dict = {}
-                    if label == COLD:
+                    if cold:
                         close_pool()  # the pool the previous setup left warm
                     with _env(ZIP_LEVEL_ENV, level):
                         t = time.perf_counter()
                         render_sequence(motion, out, "45", width, height, frames, progress=False, timings=tm,
                                         **kwargs)
-                        rows[label].append((time.perf_counter() - t, tm))
-            rows["floor, again after the runs"] = [(_floor(floor_pool, scenes), None)]
+                        return time.perf_counter() - t, tm
+                return run
+
+            items = {MALLOC_FLOOR: lambda: (_floor(malloc_pool, scenes), None),
+                     "1x2": lambda: (_in_process(scenes), None), "1x2 preloaded": lambda: (bare_sequence(), None)}
+            items.update({label: sequence(kwargs, level, label == COLD) for label, kwargs, level in _SETUPS})
+            # each run between two runs of the floor: wall / their mean follows the machine's drift
+            rows: dict[str, list] = {"floor": [], **{label: [] for label in items}}
+            for _ in range(args.seq_repeat):  # rounds: every setup once per round
+                before = _floor(floor_pool, scenes)
+                rows["floor"].append((before, None, before))
+                for label, run in items.items():
+                    wall, tm = run()
+                    after = _floor(floor_pool, scenes)
+                    rows[label].append((wall, tm, 0.5 * (before + after)))
+                    before = after
         del loaded
-        floor = statistics.median(r[0] for r in rows["floor"])
-        floors = [r[0] for r in rows["floor"]]
         print(f"\n{n}-frame sequence end to end against the floor (bare: 2 spawn processes x 1 drjit thread, warmed, "
-              f"load_dict + render + np.array of the same {n} frames), median of {args.seq_repeat}; ratio = median "
-              "over the rounds of\n  wall / that round's floor (the machine's speed drifts between rounds):")
-        print(f"  {'setup':<42s} {'wall':>7s} {'ratio':>6s}  runs; [frames s, previews s; per frame and worker: "
-              f"render, EXR+PNG, preview ms]")
-        notes = {"floor": "2 spawn x 1 thread", "1x2": "in-process, 2 drjit threads, load_dict + render + np.array",
+              f"load_dict + render + np.array of the same {n} frames), median of {args.seq_repeat} rounds; ratio = "
+              "median of wall / the mean\n  of the floor runs just before and after it (the machine's speed drifts); "
+              "like = that ratio / the same round's ratio of the floor\n  with the render workers' malloc settings "
+              "(like for like):")
+        print(f"  {'setup':<42s} {'wall':>7s} {'ratio':>6s} {'like':>6s}  runs; [frames s, previews s; per frame and "
+              f"worker: render, EXR+PNG, preview ms]")
+        notes = {"floor": "2 spawn x 1 thread", MALLOC_FLOOR: "the same, worker.reuse_freed_memory()",
+                 "1x2": "in-process, 2 drjit threads, load_dict + render + np.array",
                  "1x2 preloaded": "in-process, 2 threads, mi.render only of preloaded scenes"}
+        malloc = [r[0] / r[2] for r in rows[MALLOC_FLOOR]]
         for label, runs in rows.items():
             total = statistics.median(r[0] for r in runs)
             tm = min(runs, key=lambda r: abs(r[0] - total))[1]  # the median run's split
@@ -277,9 +307,9 @@ def main(argv=None) -> int:
                 split = (f"[{tm['workers']} worker(s); {tm['frames_wall']:.2f} s, {tm['previews']:.2f} s; "
                          f"{1e3 * tm['sum_render'] / n:.0f}, {1e3 * tm['sum_exr'] / n:.0f}, "
                          f"{1e3 * tm['sum_preview'] / n:.1f} ms]")
-            ratio = statistics.median(r[0] / f for r, f in zip(runs, floors)) if len(runs) == len(floors) else \
-                total / floor
-            print(f"  {label:<42s} {total:6.2f}s {ratio:5.2f}x  ({', '.join(f'{r[0]:.2f}' for r in runs)}) "
+            ratio = statistics.median(r[0] / r[2] for r in runs)
+            like = statistics.median(r[0] / r[2] / m for r, m in zip(runs, malloc))
+            print(f"  {label:<42s} {total:6.2f}s {ratio:5.2f}x {like:5.2f}x  ({', '.join(f'{r[0]:.2f}' for r in runs)}) "
                   f"{split}")
         if args.quick:
             return 0

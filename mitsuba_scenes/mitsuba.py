@@ -33,7 +33,7 @@ from walker.validation import check_bool, check_vector3
 from .scene import FrameScene
 
 __all__ = ["VARIANT", "ensure_variant", "variant_scope", "scene_dict_from", "figure_dict", "figure_shapes",
-           "render_frame", "render_with_segment_ids", "shape_ids", "DIRECT"]
+           "render_frame", "to_half", "render_with_segment_ids", "shape_ids", "DIRECT"]
 
 #: The default integrator: first-order rays plus one shadow ray to the point light (bsdf_samples 0 gives the
 #: same image with a point light, faster; emitter_samples N > 1 makes it N times too bright,
@@ -212,16 +212,36 @@ def figure_shapes(motion, frame: int, *, origin=None, **options) -> dict:
 
 
 @variant_scope()
-def render_frame(scene: FrameScene, *, seed: int = 0, alpha: bool = False) -> np.ndarray:
+def render_frame(scene: FrameScene, *, seed: int = 0, alpha: bool = False, half: bool = False) -> np.ndarray:
     """Render ``scene`` with Mitsuba in :data:`VARIANT`: linear radiance, (height, width, 3) float32, row 0 =
     top. The caller's Mitsuba variant and log level are left as they were.
 
     ``alpha=True`` returns (height, width, 4): R, G, B as without it (bit for bit) and the film's alpha, 1
     where the pixel-centre ray hits the figure or the floor, else 0 (one sample per pixel: exactly 0 or 1).
+    ``half=True`` returns the same values rounded to float16 (:func:`to_half`).
     """
     import mitsuba as mi
-    loaded = mi.load_dict(scene_dict_from(scene, alpha=alpha))
-    return np.array(mi.render(loaded, seed=seed), dtype=np.float32)
+
+    check_bool(half, "half")
+    image = mi.render(mi.load_dict(scene_dict_from(scene, alpha=alpha)), seed=seed)
+    return to_half(image) if half else np.array(image, dtype=np.float32)
+
+
+def to_half(image) -> np.ndarray:
+    """An (H, W, 3 or 4) float32 image (array or Mitsuba tensor) rounded to float16, bit for bit as numpy's
+    ``astype(np.float16)`` (round to nearest even; inf beyond 65504, NaN kept; checked in
+    ``tests/test_mitsuba_half.py``), through Mitsuba's ``Bitmap.convert``: 1.0-1.5 ms for a 640x480 RGBA
+    frame against numpy 2.4's 4-8 ms on the 2-core machine (``bench/render.py``)."""
+    import mitsuba as mi
+
+    shape = np.shape(image)
+    if len(shape) != 3 or shape[2] not in (3, 4):
+        raise ValueError(f"image must have shape (H, W, 3) or (H, W, 4), got {shape}")
+    fmt = mi.Bitmap.PixelFormat.RGBA if shape[2] == 4 else mi.Bitmap.PixelFormat.RGB
+    with variant_scope():
+        bitmap = mi.Bitmap(image if isinstance(image, mi.TensorXf) else
+                           np.ascontiguousarray(image, dtype=np.float32), pixel_format=fmt)
+        return np.array(bitmap.convert(component_format=mi.Struct.Type.Float16))
 
 
 @variant_scope()

@@ -8,6 +8,7 @@ without drifting.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Sequence
 
@@ -17,7 +18,7 @@ from walker.validation import check_range
 
 from walker.files import write_atomic
 
-__all__ = ["to_srgb8", "write_png", "write_gif", "gif_timing", "MIN_DELAY_MS"]
+__all__ = ["to_srgb8", "thumbnail", "write_png", "write_gif", "gif_timing", "MIN_DELAY_MS"]
 
 #: The shortest GIF frame delay that viewers play as written: browsers show a delay of 0 or 10 ms for 100 ms
 #: (Firefox image/FrameTimeout.h: 0-10 ms becomes 100 ms; WebKit's and Chromium's
@@ -30,7 +31,8 @@ def to_srgb8(rgb, exposure: float = 1.0) -> np.ndarray:
 
     Parameters
     ----------
-    rgb : (..., H, W, 3) linear RGB; NaN counts as 0.
+    rgb : (..., H, W, 3) linear RGB; NaN counts as 0. Float16 input at exposure 1 is looked up in a table of
+        all 65,536 half values (the same result, ~10x faster).
     exposure : multiplier applied before clipping to [0, 1], > 0.
 
     Returns
@@ -38,13 +40,69 @@ def to_srgb8(rgb, exposure: float = 1.0) -> np.ndarray:
     (..., H, W, 3) uint8 sRGB-encoded values.
     """
     exposure = check_range(exposure, 0.0, np.inf, "exposure", lo_open=True, hi_open=True)
-    a = np.asarray(rgb, dtype=np.float32)  # float32 is ample for 8 bits and ~8x faster than float64 here
+    a = np.asarray(rgb)
     if a.ndim < 3 or a.shape[-1] != 3:
         raise ValueError(f"rgb must have shape (..., H, W, 3), got {a.shape}")
-    x = np.clip(np.nan_to_num(a * np.float32(exposure), nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
+    if a.dtype == np.float16 and exposure == 1.0:
+        return np.take(_half_to_srgb8(), a.view(np.uint16))
+    return _srgb8(np.asarray(a, dtype=np.float32) * np.float32(exposure))  # float32: ample for 8 bits, ~8x faster
+
+
+def _srgb8(x: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function (IEC 61966-2-1) of float32 linear values, clipped to [0, 1], as uint8."""
+    x = np.clip(np.nan_to_num(x, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
     srgb = np.where(x <= np.float32(0.0031308), np.float32(12.92) * x,
                     np.float32(1.055) * np.power(x, np.float32(1.0 / 2.4)) - np.float32(0.055))
     return np.round(srgb * np.float32(255.0)).astype(np.uint8)
+
+
+@functools.cache
+def _half_to_srgb8() -> np.ndarray:
+    """``_srgb8`` of every float16 value, indexed by its bit pattern (65,536 bytes, read-only)."""
+    table = _srgb8(np.arange(1 << 16, dtype=np.uint16).view(np.float16).astype(np.float32))
+    table.flags.writeable = False
+    return table
+
+
+@functools.cache
+def _half_to_float32() -> np.ndarray:
+    """Every float16 value as float32, indexed by its bit pattern (256 KiB, read-only)."""
+    table = np.arange(1 << 16, dtype=np.uint16).view(np.float16).astype(np.float32)
+    table.flags.writeable = False
+    return table
+
+
+def thumbnail(rgb, factor: int) -> np.ndarray:
+    """An 8-bit sRGB thumbnail of a linear image: the mean of each ``factor`` x ``factor`` pixel block (the
+    ragged edge cropped), summed in float32 and rounded to float16, then :func:`to_srgb8`.
+
+    ``rgb`` is (H, W, 3) or (H, W, 4) (the 4th channel is ignored), any float type; the result is
+    (H // factor, W // factor, 3) uint8 and depends only on the values, not on the array's type or layout (a
+    frame and its EXR read back give the same thumbnail). Rounding to float16 changes a pixel by at most one
+    level against the float32 mean and lets :func:`to_srgb8` look the values up instead of computing them.
+    """
+    a = np.asarray(rgb)
+    if a.ndim != 3 or a.shape[-1] not in (3, 4):
+        raise ValueError(f"rgb must have shape (H, W, 3) or (H, W, 4), got {a.shape}")
+    if isinstance(factor, bool) or not isinstance(factor, (int, np.integer)) or factor < 1:
+        raise ValueError(f"factor must be an integer >= 1, got {factor!r}")
+    f = int(factor)
+    h, w = a.shape[0] // f, a.shape[1] // f
+    if h == 0 or w == 0:
+        raise ValueError(f"factor {f} is larger than the image ({a.shape[1]}x{a.shape[0]} pixels)")
+    a = a[:h * f, :w * f]
+    if a.dtype == np.float16:  # exactly as astype(np.float32), 2x faster
+        a = np.take(_half_to_float32(), a.view(np.uint16))
+    rows = a[0::f].astype(np.float32)  # whole rows (all channels: contiguous) first, then pixel pairs
+    for dy in range(1, f):
+        rows += a[dy::f]
+    rows = rows.reshape(h, w, f, a.shape[-1])
+    acc = rows[:, :, 0, :3].copy()
+    for dx in range(1, f):
+        acc += rows[:, :, dx, :3]
+    if f > 1:
+        acc *= np.float32(1.0 / (f * f))
+    return to_srgb8(acc.astype(np.float16))
 
 
 def _as_uint8(image, name: str, channels: tuple[int, ...] = (3,)) -> np.ndarray:

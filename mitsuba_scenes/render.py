@@ -39,7 +39,7 @@ from .outputs import (PREVIEW_NAMES, check_arguments, check_out_dir, frame_digit
                       stored_rgb)
 from .outputs import check_numbers as _check_numbers
 from .outputs import resolve_frames as _resolve_frames
-from .preview import gif_timing, to_srgb8, write_gif, write_png
+from .preview import gif_timing, thumbnail, to_srgb8, write_gif, write_png
 from .scene import FrameScene
 from .strobe import held_frames, strobe_frames, strobe_scene, strobe_view
 from .sweeps import load_sweep
@@ -78,9 +78,11 @@ aux_channels = worker.aux_channels  # public here too (bench/render.py, ground_t
 def _init_worker(parent: int | None = None) -> None:
     """Pool initializer: die with the process ``parent`` (pid) and leave the terminal's SIGINT and SIGHUP to it
     (``_spawn.init_worker``); then the scalar_rgb variant and one drjit thread per worker process, so the workers
-    do not oversubscribe the cores (drjit sizes its thread pool from the core count, not OMP_NUM_THREADS)."""
+    do not oversubscribe the cores (drjit sizes its thread pool from the core count, not OMP_NUM_THREADS);
+    and freed memory kept for the next frame (``worker.reuse_freed_memory``)."""
     _spawn.init_worker(parent)
     worker.prepare_worker()
+    worker.reuse_freed_memory()  # ~10 % faster frames (page faults); its own process, so not in prepare_worker
 
 
 def spawn_pool(workers: int) -> tuple[ProcessPoolExecutor, _spawn.RecordingSpawnContext]:
@@ -291,7 +293,7 @@ def _kept_result(job: _Job, previews: bool) -> _Result:
     if previews and (job.thumb_factor is not None or job.keep_full):
         rgb = stored_rgb(job.path if job.exr else None, job.png_path)
         full = to_srgb8(rgb) if job.keep_full else None
-        thumb = None if job.thumb_factor is None else to_srgb8(worker.box_downscale(rgb, job.thumb_factor))
+        thumb = None if job.thumb_factor is None else thumbnail(rgb, job.thumb_factor)
     return _Result(job.path if job.exr else None, thumb, full, {}, job.png_path)
 
 

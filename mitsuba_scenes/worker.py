@@ -21,10 +21,10 @@ import numpy as np
 
 from .exr import write_exr
 from .frame_jobs import FrameJob, FrameResult
-from .preview import to_srgb8, write_png
+from .preview import thumbnail, to_srgb8, write_png
 from .scene import FrameScene
 
-__all__ = ["prepare_worker", "render_job", "render_strobe", "aux_channels", "box_downscale", "remote_frame",
+__all__ = ["prepare_worker", "reuse_freed_memory", "render_job", "render_strobe", "aux_channels", "remote_frame",
            "remote_frames", "remote_strobe", "FrameError"]
 
 
@@ -38,6 +38,35 @@ def prepare_worker() -> None:
 
     ensure_variant()
     dr.set_thread_count(1)
+
+
+#: glibc malloc settings of the render pool's own workers (``reuse_freed_memory``): blocks under 32 MiB (glibc's
+#: largest threshold on 64-bit) come from the heap, and up to 256 MiB of freed heap stays mapped.
+MALLOC_MMAP_THRESHOLD_BYTES = 32 << 20
+MALLOC_TRIM_THRESHOLD_BYTES = 256 << 20
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc malloc.h
+
+
+def reuse_freed_memory() -> bool:
+    """In a render worker this package owns: let each frame reuse the previous frame's memory. By default
+    glibc gives blocks over its (adaptive, at most 32 MiB) threshold their own mapping and returns them when
+    freed, so every frame's images (Mitsuba's film and image block, ~6 MB at 640x480, and the arrays made from
+    them) fault in fresh pages: ~3,000 page faults a frame, 8-15 ms of system time against a 140 ms render on
+    the 2-core machine (``bench/render.py`` measures a floor with and without these settings). With
+    :data:`MALLOC_MMAP_THRESHOLD_BYTES` and :data:`MALLOC_TRIM_THRESHOLD_BYTES` (``mallopt``) they come from
+    the heap and stay mapped. The worker keeps the memory of its largest frame while it lives (pool workers
+    end with their pool). Not for Dask workers: their nanny manages malloc trimming itself. True if set (glibc),
+    False elsewhere."""
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+        libc.gnu_get_libc_version  # noqa: B018 -- glibc only: another C library's mallopt takes other codes
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, MALLOC_MMAP_THRESHOLD_BYTES)) and \
+        bool(mallopt(_M_TRIM_THRESHOLD, MALLOC_TRIM_THRESHOLD_BYTES))
 
 
 class FrameError(RuntimeError):
@@ -83,29 +112,13 @@ def aux_channels(scene: FrameScene, depth: bool, segment_ids: bool) -> dict:
     return out
 
 
-def box_downscale(rgb: np.ndarray, factor: int) -> np.ndarray:
-    """Average ``factor`` x ``factor`` pixel blocks of a linear (H, W, 3) image (the ragged edge is cropped)."""
-    if factor == 1:
-        return rgb
-    h, w = rgb.shape[0] // factor, rgb.shape[1] // factor
-    rows = rgb[0:h * factor:factor, :w * factor].astype(np.float32)  # whole rows first: contiguous, ~30 %
-    for dy in range(1, factor):                                       # faster than pixel by pixel strides
-        rows += rgb[dy:h * factor:factor, :w * factor]
-    acc = rows[:, 0::factor].copy()
-    for dx in range(1, factor):
-        acc += rows[:, dx::factor]
-    acc *= np.float32(1.0 / (factor * factor))
-    return acc
-
-
 def render_job(job: FrameJob) -> FrameResult:
     from .mitsuba import render_frame
 
     t0 = time.perf_counter()
-    rgba = render_frame(job.scene, alpha=True)  # R, G, B bit-identical to an RGB film; A = ray hit 1 / miss 0
-    if job.half and job.exr:  # what the EXR stores: the PNG and the previews show the same (also when kept)
-        rgba = rgba.astype(np.float16)
-    rgb = rgba[..., :3]
+    # R, G, B bit-identical to an RGB film; A = ray hit 1 / miss 0. Half floats are what the EXR stores: the PNG
+    # and the previews show the same values (also when the frame is kept and they are made from its file)
+    rgba = render_frame(job.scene, alpha=True, half=job.half and job.exr)
     t1 = time.perf_counter()
     aux = aux_channels(job.scene, job.depth, job.segment_ids or job.cryptomatte)
     t2 = time.perf_counter()
@@ -126,8 +139,8 @@ def render_job(job: FrameJob) -> FrameResult:
                 Path(job.path).unlink(missing_ok=True)
             raise
     t3 = time.perf_counter()
-    full = to_srgb8(rgb) if job.keep_full else None
-    thumb = None if job.thumb_factor is None else to_srgb8(box_downscale(rgb, job.thumb_factor))
+    full = to_srgb8(rgba[..., :3]) if job.keep_full else None
+    thumb = None if job.thumb_factor is None else thumbnail(rgba, job.thumb_factor)
     t4 = time.perf_counter()
     return FrameResult(job.path if job.exr else None, thumb, full,
                        {"render": t1 - t0, "aux": t2 - t1, "exr": t3 - t2, "preview": t4 - t3}, job.png_path)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mitsuba_scenes.preview import MIN_DELAY_MS, gif_timing, to_srgb8, write_gif, write_png
+from mitsuba_scenes.preview import MIN_DELAY_MS, gif_timing, thumbnail, to_srgb8, write_gif, write_png
 
 
 def _srgb_formula(x: float) -> int:
@@ -47,6 +47,54 @@ def test_srgb_bad_exposure(bad):
 def test_srgb_bad_shape():
     with pytest.raises(ValueError, match=r"rgb must have shape \(\.\.\., H, W, 3\)"):
         to_srgb8(np.zeros((2, 2, 4)))
+
+
+def test_half_floats_are_tone_mapped_as_their_float32_values():
+    """Float16 input goes through a table: every one of the 65,536 half values (NaN, inf, subnormals and
+    negatives included) maps as its float32 value does, also strided views and at other exposures."""
+    halves = np.arange(1 << 16, dtype=np.uint16).view(np.float16).reshape(1, -1, 4)[..., :3]  # a strided view
+    with np.errstate(invalid="ignore"):  # the signalling NaNs among the halves
+        assert np.array_equal(to_srgb8(halves), to_srgb8(halves.astype(np.float32)))
+    for x in (0.0, 0.001, 0.0031308, 0.18, 0.5, 1.0):
+        assert to_srgb8(np.full((1, 1, 3), x, dtype=np.float16))[0, 0, 0] == _srgb_formula(float(np.float16(x)))
+    with np.errstate(invalid="ignore"):  # the signalling NaNs among the halves
+        assert np.array_equal(to_srgb8(halves, exposure=0.5), to_srgb8(halves.astype(np.float32) * np.float32(0.5)))
+
+
+def _block_means(rgb: np.ndarray, f: int) -> np.ndarray:
+    h, w = rgb.shape[0] // f, rgb.shape[1] // f
+    return rgb[:h * f, :w * f, :3].astype(np.float64).reshape(h, f, w, f, 3).mean(axis=(1, 3))
+
+
+@pytest.mark.parametrize("factor, shape", [(1, (6, 8)), (2, (48, 64)), (3, (61, 77)), (5, (64, 83))])
+def test_thumbnail_is_the_tone_mapped_block_mean(factor, shape):
+    rgb = (np.random.default_rng(factor).random((*shape, 4)) * 1.2).astype(np.float32)
+    out = thumbnail(rgb, factor)
+    assert out.dtype == np.uint8 and out.shape == (shape[0] // factor, shape[1] // factor, 3)
+    exact = to_srgb8(_block_means(rgb, factor))
+    off = np.abs(out.astype(int) - exact)
+    assert off.max() <= 1 and np.count_nonzero(off) <= 0.1 * off.size  # the mean rounded to half precision
+
+
+def test_thumbnail_depends_on_the_values_only():
+    """A half-float RGBA frame and the float32 RGB its EXR reads back as give the same thumbnail (a resumed job
+    makes its GIF from the files)."""
+    rgba = (np.random.default_rng(3).random((40, 60, 4)) * 0.9).astype(np.float16)
+    assert np.array_equal(thumbnail(rgba, 2), thumbnail(np.ascontiguousarray(rgba[..., :3].astype(np.float32)), 2))
+    assert np.array_equal(thumbnail(rgba, 2), thumbnail(rgba[..., :3], 2))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"rgb": np.zeros((4, 4)), "factor": 2}, r"rgb must have shape \(H, W, 3\) or \(H, W, 4\)"),
+    ({"rgb": np.zeros((4, 4, 2)), "factor": 2}, r"rgb must have shape"),
+    ({"rgb": np.zeros((4, 4, 3)), "factor": 0}, "factor must be an integer >= 1"),
+    ({"rgb": np.zeros((4, 4, 3)), "factor": 2.0}, "factor must be an integer >= 1"),
+    ({"rgb": np.zeros((4, 4, 3)), "factor": True}, "factor must be an integer >= 1"),
+    ({"rgb": np.zeros((4, 4, 3)), "factor": 5}, "factor 5 is larger than the image"),
+])
+def test_thumbnail_bad_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        thumbnail(**kwargs)
 
 
 def test_png_has_the_size_and_tone_mapped_pixels(tmp_path):

@@ -218,7 +218,8 @@ def main(argv=None) -> int:
              _median_cpu_ms(lambda: write_exr(f, rgba[..., :3], overwrite=True), max(args.repeat, 5)),
              f"{f.stat().st_size / 1e6:.3f} MB")
         _row("float16 colour: numpy astype", _median_ms(lambda: rgba.astype(np.float16), args.repeat))
-        _row("float16 colour: mitsuba.to_half [used]", _median_ms(lambda: to_half(rgba), args.repeat), "(bit-identical)")
+        _row("float16 colour: mitsuba.to_half [used]", _median_ms(lambda: to_half(rgba), args.repeat),
+             "(bit-identical)")
         rgba16 = to_half(rgba)
         _row("GIF thumbnail (preview.thumbnail, 2x2)", _median_ms(lambda: thumbnail(rgba16, 2), args.repeat))
         dr.set_thread_count(1)
@@ -309,8 +310,8 @@ def main(argv=None) -> int:
                          f"{1e3 * tm['sum_preview'] / n:.1f} ms]")
             ratio = statistics.median(r[0] / r[2] for r in runs)
             like = statistics.median(r[0] / r[2] / m for r, m in zip(runs, malloc))
-            print(f"  {label:<42s} {total:6.2f}s {ratio:5.2f}x {like:5.2f}x  ({', '.join(f'{r[0]:.2f}' for r in runs)}) "
-                  f"{split}")
+            listed = ", ".join(f"{r[0]:.2f}" for r in runs)
+            print(f"  {label:<42s} {total:6.2f}s {ratio:5.2f}x {like:5.2f}x  ({listed}) {split}")
         if args.quick:
             return 0
         print("\nworkers=1 vs 2 by sequence length (zip, previews on) -> render.default_workers threshold:")

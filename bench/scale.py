@@ -207,7 +207,8 @@ def main(argv=None) -> int:
     n = len(frames)
     tiny_motion = walker.walk(model, 1.3, steps, samples_per_step=-(-(n_small + n_extra) // steps))
     strobe = strobe_scene(motion, strobe_frames(frames, 6, held_frames(motion, frames)), "45", width, height)
-    print(f"{multiprocessing.cpu_count()} cores; {n} frames at {width}x{height}, view 45, ZIP float32 EXR; "
+    print(f"{multiprocessing.cpu_count()} cores; {n} frames at {width}x{height}, view 45, half-float ZIP EXR "
+          "(the defaults); "
           f"median of {args.repeat} round(s)")
     print("columns: wall = the call; fr/s = frames / wall; vs 1 = against the group's 1-slot row; stage = frames / "
           "frames-stage wall;\n  task = in-task ms per frame (render + EXR + thumbnail, on the worker); ovh = stage "

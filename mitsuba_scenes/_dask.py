@@ -17,15 +17,27 @@ LOCAL_HOST = "127.0.0.1"
 
 
 class WalkerWorkerPlugin(WorkerPlugin):
-    """Sets up each worker process for rendering (``worker.prepare_worker``): scalar_rgb, one drjit thread."""
+    """Sets up each worker process for rendering (``worker.prepare_worker``): scalar_rgb, one drjit thread; with
+    ``reuse_freed_memory`` also glibc's malloc settings of the local render pool (``worker.reuse_freed_memory``:
+    each frame reuses the previous one's memory instead of faulting in fresh pages), which override the nanny's
+    ``MALLOC_TRIM_THRESHOLD_`` for the worker's life. Off unless asked (a shared cluster's workers run other
+    tasks too); on for the clusters this package starts (``local_client``). Register it yourself before the
+    first render to choose: ``client.register_plugin(WalkerWorkerPlugin(reuse_freed_memory=True))``."""
 
     name = "walker-render"
     idempotent = True  # registering it again (each render) keeps the one the workers run
 
-    def setup(self, worker):
-        from .worker import prepare_worker
+    def __init__(self, reuse_freed_memory: bool = False):
+        if not isinstance(reuse_freed_memory, bool):
+            raise ValueError(f"reuse_freed_memory must be True or False, got {reuse_freed_memory!r}")
+        self.reuse_freed_memory = reuse_freed_memory
 
-        prepare_worker()
+    def setup(self, worker):
+        from . import worker as render_worker
+
+        render_worker.prepare_worker()
+        if self.reuse_freed_memory:
+            render_worker.reuse_freed_memory()
 
 
 def executor(client: Client):
@@ -51,13 +63,15 @@ def _takes_n_workers(client: Client) -> bool:
 @contextlib.contextmanager
 def local_client(n_workers: int, *, host: str = LOCAL_HOST):
     """A ``LocalCluster`` of ``n_workers`` processes with one thread each, listening on ``host`` only, its scratch
-    folder a temporary one (removed afterwards), its HTTP server on a free port of ``host``; yields its client.
+    folder a temporary one (removed afterwards), its HTTP server on a free port of ``host``, its workers set up
+    with ``WalkerWorkerPlugin(reuse_freed_memory=True)``; yields its client.
     Closed on the way out, also after an error or Ctrl-C."""
     scratch = tempfile.mkdtemp(prefix="walker-dask-")
     try:
         with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host=host,
                           dashboard_address=f"{host}:0", local_directory=scratch,
                           silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            client.register_plugin(WalkerWorkerPlugin(reuse_freed_memory=True))  # its workers render only
             yield client
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

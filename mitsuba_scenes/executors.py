@@ -11,8 +11,8 @@ Where the files are written is the job's choice (``write_on``):
   client writes them (atomically, as everywhere). For clusters without a shared folder; costs the transfer
   (about 0.19 MB a 640x480 half-float ZIP frame, 2.3 MB float32).
 
-On a Dask cluster a plugin (``_dask.WalkerWorkerPlugin``) selects the variant and one drjit thread in each
-worker process (drjit sizes its pool from the core count and ignores ``OMP_NUM_THREADS``); a worker that dies
+On a Dask cluster a plugin (:func:`dask_plugin`) selects the variant and one drjit thread in each worker
+process (drjit sizes its pool from the core count and ignores ``OMP_NUM_THREADS``); a worker that dies
 mid-frame has its tasks rescheduled by Dask (its half-written frame is a temporary the job removes). A frame
 that fails twice (an exception both times, or a worker lost three times, Dask's ``allowed-failures``) fails the
 job with :class:`FrameFailedError`: one line naming the frame, the worker and its error.
@@ -31,7 +31,8 @@ from walker.validation import check_int
 from .worker import FrameError, prepare_worker, remote_frames, remote_strobe
 
 __all__ = ["FrameFailedError", "FrameError", "WRITE_ON", "MAX_ATTEMPTS", "Remote", "remote", "is_dask_client",
-           "prepare_worker", "run_executor", "check_write_on", "frames_per_task", "TASK_SLOTS", "where_to_render"]
+           "dask_plugin", "prepare_worker", "run_executor", "check_write_on", "frames_per_task", "TASK_SLOTS",
+           "where_to_render"]
 
 #: Where the frames of an executor job are written: by the workers (shared folder) or by the client.
 WRITE_ON: tuple[str, ...] = ("workers", "client")
@@ -63,6 +64,17 @@ def check_write_on(write_on: str) -> str:
 def is_dask_client(obj) -> bool:
     """Whether ``obj`` is a ``distributed.Client`` (read off its class, without importing Dask)."""
     return any(c.__name__ == "Client" and c.__module__.startswith("distributed") for c in type(obj).__mro__)
+
+
+def dask_plugin(*, reuse_freed_memory: bool = False):
+    """The Dask worker plugin that sets each worker up for rendering (``_dask.WalkerWorkerPlugin``: scalar_rgb,
+    one drjit thread; with ``reuse_freed_memory`` the local render pool's malloc settings too,
+    ``worker.reuse_freed_memory``, ~15 % faster frames). Rendering registers it with the default; register it
+    yourself first, ``client.register_plugin(dask_plugin(reuse_freed_memory=True))``, on a cluster whose workers
+    only render. Needs ``walker[dask]``."""
+    from . import _dask
+
+    return _dask.WalkerWorkerPlugin(reuse_freed_memory=reuse_freed_memory)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -217,3 +217,25 @@ def _gif_durations(path) -> list[int]:
 def gif_durations():
     """The function reading a GIF's per-frame delays, in ms."""
     return _gif_durations
+
+
+#: Evaluated in a worker process (``eval`` is a builtin, so it pickles): the minor page faults of rendering
+#: ``scene`` twice, after one render to warm up.
+_FAULT_PROBE = ("(lambda r: [render(scene) for _ in range(1)] and (lambda before: [render(scene) for _ in range(2)] "
+                "and r.getrusage(r.RUSAGE_SELF).ru_minflt - before)(r.getrusage(r.RUSAGE_SELF).ru_minflt))"
+                "(__import__('resource'))")
+
+
+def _render_page_faults(submit, scene) -> int:
+    """The page faults of two Mitsuba renders of ``scene`` in the worker behind ``submit`` (an executor's
+    ``submit``, or ``functools.partial(client.submit, pure=False)``), once its heap has settled: the last of 4
+    probes in a row."""
+    from mitsuba_scenes.mitsuba import render_frame
+
+    return [submit(eval, _FAULT_PROBE, {"render": render_frame, "scene": scene}).result() for _ in range(4)][-1]
+
+
+@pytest.fixture
+def render_page_faults():
+    """The function ``render_page_faults(submit, scene)``: minor page faults of two renders in a worker."""
+    return _render_page_faults

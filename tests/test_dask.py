@@ -24,7 +24,7 @@ from distributed import WorkerPlugin
 
 import walker
 from mitsuba_scenes import _dask
-from mitsuba_scenes.executors import FrameFailedError
+from mitsuba_scenes.executors import FrameFailedError, dask_plugin
 from mitsuba_scenes.worker import prepare_worker
 from mitsuba_scenes.job import MANIFEST_NAME
 from mitsuba_scenes.render import frame_filename, render_sequence
@@ -191,6 +191,29 @@ def test_bad_executor_and_write_on_are_refused_by_name(motion, tmp_path):
     with pytest.raises(ValueError, match="write_on"):
         render_sequence(motion, tmp_path, "45", W, H, write_on="host", progress=False)
     assert not tmp_path.exists() or not list(tmp_path.iterdir())  # refused before anything is written
+
+
+def test_the_clusters_walker_starts_reuse_freed_memory_and_others_keep_dasks_settings(client, motion,
+                                                                                       render_page_faults):
+    """``local_client``'s workers get the render pool's malloc settings (``WalkerWorkerPlugin(reuse_freed_memory=
+    True)``): a fraction of the page faults of a cluster's worker whose plugin was registered without them."""
+    import functools
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    from mitsuba_scenes.scene import describe
+
+    scene = describe(motion, 3, "45", 640, 480)
+    reused = render_page_faults(functools.partial(client.submit, pure=False), scene)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as other:
+        other.register_plugin(dask_plugin())  # as rendering on it registers it
+        default = render_page_faults(functools.partial(other.submit, pure=False), scene)
+    assert reused < default / 5, (reused, default)
+    assert dask_plugin(reuse_freed_memory=True).reuse_freed_memory is True
+    with pytest.raises(ValueError, match="reuse_freed_memory must be True or False"):
+        dask_plugin(reuse_freed_memory="yes")
 
 
 def test_local_cluster_listens_on_localhost_only_and_scratch_is_removed():

@@ -15,7 +15,7 @@ render_sequence's wall time includes what a caller waits for: describing the fra
 line); the defaults row follows it with the pool that call kept warm (``mitsuba_scenes._pool``: any later
 render in the process, a batch, a notebook). Every run is taken between two runs of the floor, and its ratio
 is against their mean: this shared machine's speed drifts by up to 10-15 % over minutes. A second floor runs
-with the render workers' malloc settings (``worker.reuse_freed_memory``, ~5-10 % faster renders): the "like"
+with the render workers' malloc settings (``worker.reuse_freed_memory``, ~5 % faster here): the "like"
 column is against it, like for like. Rows are medians over ``--seq-repeat`` rounds, every setup once per
 round, each run listed. ``--quick``: 3 repeats per split, 1 round, no aov and no workers-1-vs-2 sweep (~4
 min); the full run ~12 min.

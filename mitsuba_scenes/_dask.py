@@ -10,6 +10,8 @@ import tempfile
 
 from distributed import Client, LocalCluster, WorkerPlugin
 
+from walker.validation import check_bool
+
 __all__ = ["WalkerWorkerPlugin", "executor", "task_slots", "local_client", "connect"]
 
 #: Host that the clusters this package starts listen on: this machine only.
@@ -21,16 +23,16 @@ class WalkerWorkerPlugin(WorkerPlugin):
     ``reuse_freed_memory`` also glibc's malloc settings of the local render pool (``worker.reuse_freed_memory``:
     each frame reuses the previous one's memory instead of faulting in fresh pages), which override the nanny's
     ``MALLOC_TRIM_THRESHOLD_`` for the worker's life. Off unless asked (a shared cluster's workers run other
-    tasks too); on for the clusters this package starts (``local_client``). Register it yourself before the
-    first render to choose: ``client.register_plugin(WalkerWorkerPlugin(reuse_freed_memory=True))``."""
+    tasks too); on for the clusters this package starts (``local_client``). To choose it for a cluster of your
+    own: ``client.register_plugin(WalkerWorkerPlugin(reuse_freed_memory=True))`` (``executors.dask_plugin``)."""
 
     name = "walker-render"
-    idempotent = True  # registering it again (each render) keeps the one the workers run
 
     def __init__(self, reuse_freed_memory: bool = False):
-        if not isinstance(reuse_freed_memory, bool):
-            raise ValueError(f"reuse_freed_memory must be True or False, got {reuse_freed_memory!r}")
-        self.reuse_freed_memory = reuse_freed_memory
+        self.reuse_freed_memory = check_bool(reuse_freed_memory, "reuse_freed_memory")
+        # the default registered again (each render) keeps the plugin the workers run; an explicit
+        # reuse_freed_memory=True replaces it, also on workers already set up (Scheduler.register_worker_plugin)
+        self.idempotent = not self.reuse_freed_memory
 
     def setup(self, worker):
         from . import worker as render_worker

@@ -69,9 +69,10 @@ def is_dask_client(obj) -> bool:
 def dask_plugin(*, reuse_freed_memory: bool = False):
     """The Dask worker plugin that sets each worker up for rendering (``_dask.WalkerWorkerPlugin``: scalar_rgb,
     one drjit thread; with ``reuse_freed_memory`` the local render pool's malloc settings too,
-    ``worker.reuse_freed_memory``, ~15 % faster frames). Rendering registers it with the default; register it
-    yourself first, ``client.register_plugin(dask_plugin(reuse_freed_memory=True))``, on a cluster whose workers
-    only render. Needs ``walker[dask]``."""
+    ``worker.reuse_freed_memory``: 143-149 instead of 169 ms a 640x480 frame on a LocalCluster worker).
+    Rendering registers it with the default, which keeps a plugin already registered;
+    ``client.register_plugin(dask_plugin(reuse_freed_memory=True))`` sets the workers of a cluster that only
+    renders, also workers already running. Needs ``walker[dask]``."""
     from . import _dask
 
     return _dask.WalkerWorkerPlugin(reuse_freed_memory=reuse_freed_memory)

@@ -228,19 +228,23 @@ def render_frame(scene: FrameScene, *, seed: int = 0, alpha: bool = False, half:
 
 
 def to_half(image) -> np.ndarray:
-    """An (H, W, 3 or 4) float32 image (array or Mitsuba tensor) rounded to float16, bit for bit as numpy's
-    ``astype(np.float16)`` (round to nearest even; inf beyond 65504, NaN kept; checked in
-    ``tests/test_mitsuba_half.py``), through Mitsuba's ``Bitmap.convert``: 1.0-1.5 ms for a 640x480 RGBA
+    """An (H, W, 3 or 4) float32 image (array or Mitsuba tensor; other dtypes are refused) rounded to float16,
+    bit for bit as numpy's ``astype(np.float16)`` (round to nearest even; inf beyond 65504, NaN kept; checked
+    in ``tests/test_mitsuba_half.py``), through Mitsuba's ``Bitmap.convert``: 1.0-1.5 ms for a 640x480 RGBA
     frame against numpy 2.4's 4-8 ms on the 2-core machine (``bench/render.py``)."""
     import mitsuba as mi
 
     shape = np.shape(image)
     if len(shape) != 3 or shape[2] not in (3, 4):
         raise ValueError(f"image must have shape (H, W, 3) or (H, W, 4), got {shape}")
-    fmt = mi.Bitmap.PixelFormat.RGBA if shape[2] == 4 else mi.Bitmap.PixelFormat.RGB
     with variant_scope():
-        bitmap = mi.Bitmap(image if isinstance(image, mi.TensorXf) else
-                           np.ascontiguousarray(image, dtype=np.float32), pixel_format=fmt)
+        if not isinstance(image, mi.TensorXf):
+            image = np.asarray(image)
+            if image.dtype != np.float32:  # float64 would be rounded twice (to float32, then to float16)
+                raise ValueError(f"image must be float32 (a Mitsuba render), got {image.dtype}")
+            image = np.ascontiguousarray(image)
+        fmt = mi.Bitmap.PixelFormat.RGBA if shape[2] == 4 else mi.Bitmap.PixelFormat.RGB
+        bitmap = mi.Bitmap(image, pixel_format=fmt)
         return np.array(bitmap.convert(component_format=mi.Struct.Type.Float16))
 
 

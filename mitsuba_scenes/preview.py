@@ -84,6 +84,8 @@ def thumbnail(rgb, factor: int) -> np.ndarray:
     a = np.asarray(rgb)
     if a.ndim != 3 or a.shape[-1] not in (3, 4):
         raise ValueError(f"rgb must have shape (H, W, 3) or (H, W, 4), got {a.shape}")
+    if a.dtype.kind != "f":
+        raise ValueError(f"rgb must be a float array (linear radiance), got {a.dtype}")
     if isinstance(factor, bool) or not isinstance(factor, (int, np.integer)) or factor < 1:
         raise ValueError(f"factor must be an integer >= 1, got {factor!r}")
     f = int(factor)
@@ -102,7 +104,8 @@ def thumbnail(rgb, factor: int) -> np.ndarray:
         acc += rows[:, :, dx, :3]
     if f > 1:
         acc *= np.float32(1.0 / (f * f))
-    return to_srgb8(acc.astype(np.float16))
+    with np.errstate(over="ignore"):  # beyond 65504: inf, which maps to 255 as any value above 1 does
+        return to_srgb8(acc.astype(np.float16))
 
 
 def _as_uint8(image, name: str, channels: tuple[int, ...] = (3,)) -> np.ndarray:

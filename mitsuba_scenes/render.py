@@ -82,7 +82,7 @@ def _init_worker(parent: int | None = None) -> None:
     and freed memory kept for the next frame (``worker.reuse_freed_memory``)."""
     _spawn.init_worker(parent)
     worker.prepare_worker()
-    worker.reuse_freed_memory()  # ~10 % faster frames (page faults); its own process, so not in prepare_worker
+    worker.reuse_freed_memory()  # no page faults per frame; our own process, so not in prepare_worker
 
 
 def spawn_pool(workers: int) -> tuple[ProcessPoolExecutor, _spawn.RecordingSpawnContext]:

@@ -13,6 +13,7 @@ import dataclasses
 import os
 import shutil
 import socket
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -53,17 +54,20 @@ def reuse_freed_memory() -> bool:
     freed, so every frame's images (Mitsuba's film and image block, ~6 MB at 640x480, and the arrays made from
     them) fault in fresh pages: ~3,000 page faults a frame, 8-15 ms of system time against a 140 ms render on
     the 2-core machine (``bench/render.py`` measures a floor with and without these settings). With
-    :data:`MALLOC_MMAP_THRESHOLD_BYTES` and :data:`MALLOC_TRIM_THRESHOLD_BYTES` (``mallopt``) they come from
-    the heap and stay mapped. The worker keeps the memory of its largest frame while it lives (pool workers
-    end with their pool). Not for Dask workers: their nanny manages malloc trimming itself. True if set (glibc),
-    False elsewhere."""
+    :data:`MALLOC_MMAP_THRESHOLD_BYTES` and :data:`MALLOC_TRIM_THRESHOLD_BYTES` (``mallopt``) blocks under 32
+    MiB come from the heap and up to 256 MiB of them stay mapped while the worker lives (pool workers end with
+    their pool; a 3840x2160 RGBA float32 image, 133 MB, is still mapped afresh each frame). Dask workers get it
+    only when asked (``_dask.WalkerWorkerPlugin``): their nanny sets its own malloc trimming. True if set
+    (glibc on Linux), False elsewhere."""
     import ctypes
 
+    if not sys.platform.startswith("linux"):
+        return False
     try:
         libc = ctypes.CDLL(None)
         mallopt = libc.mallopt
         libc.gnu_get_libc_version  # noqa: B018 -- glibc only: another C library's mallopt takes other codes
-    except (OSError, AttributeError):
+    except (OSError, AttributeError, TypeError):
         return False
     return bool(mallopt(_M_MMAP_THRESHOLD, MALLOC_MMAP_THRESHOLD_BYTES)) and \
         bool(mallopt(_M_TRIM_THRESHOLD, MALLOC_TRIM_THRESHOLD_BYTES))

@@ -196,7 +196,8 @@ def test_bad_executor_and_write_on_are_refused_by_name(motion, tmp_path):
 def test_the_clusters_walker_starts_reuse_freed_memory_and_others_keep_dasks_settings(client, motion,
                                                                                        render_page_faults):
     """``local_client``'s workers get the render pool's malloc settings (``WalkerWorkerPlugin(reuse_freed_memory=
-    True)``): a fraction of the page faults of a cluster's worker whose plugin was registered without them."""
+    True)``): a fraction of the page faults of a cluster's worker whose plugin was registered without them, until
+    that cluster's client asks for them (which replaces the plugin on the running worker)."""
     import functools
     import logging
 
@@ -210,7 +211,12 @@ def test_the_clusters_walker_starts_reuse_freed_memory_and_others_keep_dasks_set
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as other:
         other.register_plugin(dask_plugin())  # as rendering on it registers it
         default = render_page_faults(functools.partial(other.submit, pure=False), scene)
-    assert reused < default / 5, (reused, default)
+        other.register_plugin(dask_plugin(reuse_freed_memory=True))  # asked for later: replaces it
+        other.register_plugin(dask_plugin())  # and a render's default registration keeps that one
+        assert set(other.run(lambda dask_worker: dask_worker.plugins["walker-render"].reuse_freed_memory).values()) \
+            == {True}
+        asked = render_page_faults(functools.partial(other.submit, pure=False), scene)
+    assert reused < default / 5 and asked < default / 5, (reused, asked, default)
     assert dask_plugin(reuse_freed_memory=True).reuse_freed_memory is True
     with pytest.raises(ValueError, match="reuse_freed_memory must be True or False"):
         dask_plugin(reuse_freed_memory="yes")

@@ -46,6 +46,13 @@ def test_to_half_bad_shape(shape):
         to_half(np.zeros(shape, dtype=np.float32))
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float16, np.int32, np.dtype(">f4")])
+def test_to_half_takes_float32_only(dtype):
+    """float64 would be rounded twice (to float32 in the Bitmap, then to float16): refused, as other types."""
+    with pytest.raises(ValueError, match="image must be float32"):
+        to_half(np.zeros((2, 3, 4), dtype=dtype))
+
+
 def test_render_frame_half_must_be_a_bool(short_walk):
     with pytest.raises(ValueError, match="half"):
         render_frame(describe(short_walk, 0, "45", 8, 6), half="yes")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -76,6 +78,13 @@ def test_thumbnail_is_the_tone_mapped_block_mean(factor, shape):
     assert off.max() <= 1 and np.count_nonzero(off) <= 0.1 * off.size  # the mean rounded to half precision
 
 
+def test_thumbnail_of_values_beyond_half_range_is_white_without_a_warning():
+    rgb = np.full((4, 4, 3), 1e6, dtype=np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.all(thumbnail(rgb, 2) == 255)
+
+
 def test_thumbnail_depends_on_the_values_only():
     """A half-float RGBA frame and the float32 RGB its EXR reads back as give the same thumbnail (a resumed job
     makes its GIF from the files)."""
@@ -91,6 +100,8 @@ def test_thumbnail_depends_on_the_values_only():
     ({"rgb": np.zeros((4, 4, 3)), "factor": 2.0}, "factor must be an integer >= 1"),
     ({"rgb": np.zeros((4, 4, 3)), "factor": True}, "factor must be an integer >= 1"),
     ({"rgb": np.zeros((4, 4, 3)), "factor": 5}, "factor 5 is larger than the image"),
+    ({"rgb": np.zeros((4, 4, 3), dtype=np.uint8), "factor": 2}, "rgb must be a float array"),
+    ({"rgb": np.zeros((4, 4, 3), dtype=complex), "factor": 2}, "rgb must be a float array"),
 ])
 def test_thumbnail_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -50,21 +50,14 @@ from mitsuba_scenes.scene import describe  # noqa: E402
 from mitsuba_scenes.worker import reuse_freed_memory  # noqa: E402
 
 
-def _median_cpu_ms(fn, repeat: int) -> float:
+def _median_ms(fn, repeat: int, clock=time.perf_counter) -> float:
+    """Median milliseconds of ``repeat`` calls of ``fn`` on ``clock`` (wall; ``time.process_time``: this
+    process's CPU)."""
     ts = []
     for _ in range(repeat):
-        t = time.process_time()
+        t = clock()
         fn()
-        ts.append(time.process_time() - t)
-    return 1e3 * statistics.median(ts)
-
-
-def _median_ms(fn, repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
+        ts.append(clock() - t)
     return 1e3 * statistics.median(ts)
 
 
@@ -208,14 +201,15 @@ def main(argv=None) -> int:
                                   ("zips", False, "-1"), ("zip", True, None), ("zip", True, "-1"),
                                   ("zstd", False, None), ("zstd", True, None), ("none", False, None)):
             f = tmp / f"f_{comp}_{half}.exr"
-            lvl = "" if comp not in ("zip", "zips") else (", level 4 (library default)" if level else f", level {ZIP_LEVEL}")
+            lvl = "" if comp not in ("zip", "zips") else \
+                (", level 4 (library default)" if level else f", level {ZIP_LEVEL}")
             with _env(ZIP_LEVEL_ENV, level):
                 _row(f"EXR write ({comp}{', half' if half else ''}{lvl})",
-                     _median_cpu_ms(lambda: write_exr(f, rgba, overwrite=True, compression=comp, half=half),
-                                    max(args.repeat, 5)), f"{f.stat().st_size / 1e6:.3f} MB")
+                     _median_ms(lambda: write_exr(f, rgba, overwrite=True, compression=comp, half=half),
+                                max(args.repeat, 5), time.process_time), f"{f.stat().st_size / 1e6:.3f} MB")
         f = tmp / "f_rgb.exr"
         _row(f"EXR write (zip, level {ZIP_LEVEL}, RGB without A)",
-             _median_cpu_ms(lambda: write_exr(f, rgba[..., :3], overwrite=True), max(args.repeat, 5)),
+             _median_ms(lambda: write_exr(f, rgba[..., :3], overwrite=True), max(args.repeat, 5), time.process_time),
              f"{f.stat().st_size / 1e6:.3f} MB")
         _row("float16 colour: numpy astype", _median_ms(lambda: rgba.astype(np.float16), args.repeat))
         _row("float16 colour: mitsuba.to_half [used]", _median_ms(lambda: to_half(rgba), args.repeat),

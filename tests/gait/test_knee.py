@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from walker.gait.knee import (KNEE_MIN_FLEXION_RAD, KNEE_TOE_OFF_RAD, LOADING_END, PUSH_OFF_CONCAVE_RV,
-                              PUSH_OFF_KNEE_POWER, PUSH_OFF_SMOOTH_RAD, push_off_knee, stance_knee)
+from walker.gait.knee import (KNEE_MIN_FLEXION_RAD, KNEE_TOE_OFF_RAD, LOADING_END, LOADING_KNEE_RAD,
+                              LOADING_ONSET_SLOPE, PUSH_OFF_CONCAVE_RV, PUSH_OFF_KNEE_POWER, PUSH_OFF_SMOOTH_RAD,
+                              push_off_knee, stance_knee)
 
 
 def test_loading_response_bump():
@@ -16,6 +17,18 @@ def test_loading_response_bump():
     assert 15.0 <= k.max() <= 20.0 and 0.12 <= t[np.argmax(k)] <= 0.16
     assert np.abs(np.diff(k, 2)).max() < 1e-3  # no kink (C1: second differences stay small)
     assert np.rad2deg(stance_knee(0.15, 2.3)) > k.max() + 5.0
+
+
+def test_the_landing_knee_flexes_from_heel_strike_on():
+    """The bump starts with the slope LOADING_ONSET_SLOPE (bump heights per LOADING_END), the same on both
+    sides of heel strike: before it, the knee a landing leg approaches heel strike with continues that
+    tangent, so the height planned from it is C1 there."""
+    e = 1e-7
+    slope = LOADING_ONSET_SLOPE * LOADING_KNEE_RAD / LOADING_END
+    assert slope > 0.0
+    for t0 in (-e, 0.0):
+        assert (stance_knee(t0 + e, 1.2) - stance_knee(t0, 1.2)) / e == pytest.approx(slope, rel=1e-5)
+    assert stance_knee(-0.05, 1.2) == pytest.approx(KNEE_MIN_FLEXION_RAD - 0.05 * slope)
 
 
 def test_push_off_target_rises_monotonically_to_toe_off():

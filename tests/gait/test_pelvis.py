@@ -5,7 +5,7 @@ import pytest
 
 import walker
 from walker._geometry import rot_x, rot_y, rot_z
-from walker.gait.boulic import pelvis_rotation, pelvis_translation, thorax_torsion
+from walker.gait.boulic import pelvis_rotation, pelvis_translation, thorax_torsion, tilt_amplitude_deg
 from walker.gait.pelvis import (PELVIC_CAP_SMOOTH_DEG, PELVIC_LIST_MAX_DEG, PELVIC_TORSION_MAX_DEG, PelvisPlan,
                                 head_joints, pelvic_rotations)
 from walker.gait.progression import Progression
@@ -46,11 +46,11 @@ def test_body_frame_and_joints_are_boulics_laws():
 
 def test_pelvic_rotations_are_boulics_below_the_adult_amplitudes():
     """Boulic's torsion (4 rv deg) and list (peak 3.32 rv deg) as they are up to about the norm's 4-5 deg, capped
-    there (C1) above; the tilt untouched."""
+    there (C1) above; the tilt his oscillation about the standing posture (his law less its mean A1)."""
     t = np.linspace(0.0, 1.0, 401)
     for rv in (0.0, 0.6, 1.0, 1.4, 2.3):
         capped, boulic = np.rad2deg(pelvic_rotations(t, rv)), np.rad2deg(pelvis_rotation(t, rv))
-        np.testing.assert_array_equal(capped[:, 1], boulic[:, 1])
+        np.testing.assert_allclose(capped[:, 1], boulic[:, 1] - tilt_amplitude_deg(rv), atol=1e-12)
         for axis, law, cap in ((0, 4.0, PELVIC_TORSION_MAX_DEG), (2, 3.32, PELVIC_LIST_MAX_DEG)):
             amp = np.abs(capped[:, axis]).max()
             assert amp <= cap + 1e-9
@@ -61,19 +61,22 @@ def test_pelvic_rotations_are_boulics_below_the_adult_amplitudes():
 
 
 @pytest.mark.parametrize("name", ["straight_175_13", "straight_150_18", "corners_175_13", "speed_change_185"])
-def test_the_trunk_leans_forward_by_the_tilt_law(walks, name):
-    """Boulic's tilt (0 to 2 A1 = 4 deg forward) enters the waist pitch with its sign: measured on the chest
-    ellipsoid, whose up axis in {B} is Rz(torsion) (sin tilt, 0, cos tilt); a backward lean fails."""
+def test_the_pelvis_and_trunk_tilt_about_the_standing_posture(walks, name):
+    """Boulic's tilt oscillation (2 A1 = 4 deg peak to peak) enters the waist pitch with its sign, centred on
+    upright: measured on the chest ellipsoid, whose up axis in {B} is Rz(torsion) (sin tilt, 0, cos tilt); it
+    leans forward by A1 = 2 deg at the law's forward peak and back by as much at its back peak (a sign flip, or
+    Boulic's mean left in, fails)."""
     _, m = walks[name]
     R_B = m.body[:, :3, :3]
     up = np.einsum("fji,fj->fi", R_B, _segment(m, "chest")[:, :, 2])  # the chest's z axis in {B}
     q = m.joints["body"]
     np.testing.assert_allclose(up[:, 0], np.cos(q[:, 0]) * np.sin(q[:, 1]), atol=1e-12)
-    assert up[:, 0].min() >= -1e-12
-    assert np.rad2deg(np.arcsin(up[:, 0].max())) == pytest.approx(4.0, abs=0.2)
+    lean = np.rad2deg(np.arcsin(up[:, 0]))
+    assert lean.max() == pytest.approx(2.0, abs=0.2) and lean.min() == pytest.approx(-2.0, abs=0.2)
     if m.meta["uniform_time"]:  # one speed: the waist pitch is the law at the frames' phases
         t = np.mod(np.arange(m.n_frames) / (2 * SPS), 1.0)
-        np.testing.assert_allclose(q[:, 1], pelvis_rotation(t, m.meta["rv"])[:, 1], atol=1e-15)
+        law = pelvis_rotation(t, m.meta["rv"])[:, 1] - np.deg2rad(tilt_amplitude_deg(m.meta["rv"]))
+        np.testing.assert_allclose(q[:, 1], law, atol=1e-15)
 
 
 @pytest.mark.parametrize("name", list(CONSTRAINT_WALKS))

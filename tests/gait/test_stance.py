@@ -9,7 +9,10 @@ from walker.dh import wrap_angle
 from walker.gait.footprints import T_FOOT_FLAT
 from walker.gait.knee import PUSH_OFF_SMOOTH_RAD, push_off_knee
 from walker.gait.plan import GaitPlan
-from walker.gait.stance import PUSH_OFF_DORSIFLEXION_MAX_RAD, PUSH_OFF_PITCH_MAX_RAD, heel_down_pose
+from walker import clinical
+from walker.gait.footprints import HEEL_STRIKE_PITCH_MAX_RAD
+from walker.gait.stance import (HEEL_STRIKE_DORSIFLEXION_RAD, HEEL_STRIKE_PITCH_MIN_RAD, PUSH_OFF_DORSIFLEXION_MAX_RAD,
+                                PUSH_OFF_PITCH_MAX_RAD, heel_down_pose)
 from walker.testing import CONSTRAINT_WALKS
 
 STRAIGHT = [name for name, w in CONSTRAINT_WALKS.items() if w[3] is None]
@@ -90,3 +93,25 @@ def test_the_dorsiflexion_cap_lies_inside_the_ankles_normal_range():
     limit_deg = np.rad2deg(model.right_leg.limits[4, 1] + model.foot_slope)
     assert limit_deg == pytest.approx(20.0)
     assert np.rad2deg(PUSH_OFF_DORSIFLEXION_MAX_RAD) <= limit_deg - 2.0
+
+
+@pytest.mark.parametrize("height, speed", [(1.75, 1.3), (1.5, 1.8), (1.6, 1.1), (1.95, 0.8)])
+def test_the_foot_lands_with_the_ankle_near_neutral(height, speed):
+    """The heel-strike pitch is solved so the ankle lands at HEEL_STRIKE_DORSIFLEXION_RAD (-2 deg; adult norm
+    about 0 at initial contact): measured as the clinical ankle angle of the Motion (3-D, Plug-in Gait) at every
+    heel strike of both feet, within 0.1 deg where the pitch is inside its bounds; where the least pitch binds
+    (a short slow step, its shank near vertical) the ankle is dorsiflexed by less than 1 deg more."""
+    model = walker.HumanModel(height)
+    m = walker.walk(model, speed, 6, 40)
+    a, ev = clinical.angles(m), clinical.events(m)
+    pitch = GaitPlan.build(model, walker.Path.straight(), speed, 6, periodic=True).feet["right"].stance.footprints
+    pitch = pitch.heel_strike_toe_up_rad[3]
+    target = np.rad2deg(HEEL_STRIKE_DORSIFLEXION_RAD)
+    for side in ("right", "left"):
+        at_hs = a.side(side)["ankle_dorsiflexion"][ev.heel_strikes[side]]
+        assert len(at_hs) >= 3
+        if HEEL_STRIKE_PITCH_MIN_RAD + 1e-6 < pitch < HEEL_STRIKE_PITCH_MAX_RAD - 1e-6:
+            np.testing.assert_allclose(at_hs, target, atol=0.1)
+        else:
+            assert pitch == pytest.approx(HEEL_STRIKE_PITCH_MIN_RAD)
+            assert np.all((at_hs >= target) & (at_hs <= target + 1.0))

@@ -46,7 +46,8 @@ Glossary (the symbols of Boulic's paper, and the planner's own):
 Sign conventions chosen here (the transcriptions' axes are not documented): the pelvis shifts over the
 stance leg, its forward speed is lowest at mid-stance (inverted pendulum), the hip of the swing leg turns
 forward (waist yaw > 0 at the right heel strike, so the right hip is forward), the thorax counter-rotates,
-the trunk leans forward by 0-2 A1, and the pelvis drops on the swing side.
+the pelvis and trunk tilt forward and back by A1 about the standing posture (Boulic's tilt less its mean),
+and the pelvis drops on the swing side.
 
 Units: metres, seconds, radians (degrees only inside the tabulated laws).
 """

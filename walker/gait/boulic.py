@@ -23,7 +23,8 @@ import numpy as np
 from .._curves import pchip_rows
 
 __all__ = ["RV_RANGE", "CycleLaws", "speed_range", "cycle_laws", "pelvis_translation", "pelvis_rotation",
-           "thorax_torsion", "sagittal_angles", "REGIME_C_RV", "HIP_POINTS", "KNEE_POINTS", "ANKLE_POINTS"]
+           "tilt_amplitude_deg", "thorax_torsion", "sagittal_angles", "REGIME_C_RV", "HIP_POINTS", "KNEE_POINTS",
+           "ANKLE_POINTS"]
 
 #: Normalised speeds rv = v / Ht (1/s) accepted by ``walk``: Boulic's regimes b and c (rv >= 0.5, where
 #: the laws do not depend on the low-speed regime a) up to 2.3, above which the stance leg of this model can
@@ -113,6 +114,13 @@ def pelvis_translation(t, rv) -> np.ndarray:
     return np.stack(np.broadcast_arrays(fwd, left, up), axis=-1)
 
 
+def tilt_amplitude_deg(rv) -> np.ndarray:
+    """Boulic's tilt amplitude A1 (degrees): 2 from rv = 0.5 on, 8 rv - 8 rv^2 below (continuous)."""
+    rv = np.asarray(rv, dtype=np.float64)
+    low = np.minimum(rv, 0.5)
+    return np.where(rv >= 0.5, 2.0, 8.0 * low - 8.0 * low * low)
+
+
 def pelvis_rotation(t, rv) -> np.ndarray:
     """Pelvis rotations (..., 3) = (torsion about z, forward tilt about y, list about x), radians.
 
@@ -123,8 +131,7 @@ def pelvis_rotation(t, rv) -> np.ndarray:
     t = np.asarray(t, dtype=np.float64)
     rv = np.asarray(rv, dtype=np.float64)
     tt = np.mod(t, 1.0)
-    low = np.minimum(rv, 0.5)
-    a1 = np.where(rv >= 0.5, 2.0, 8.0 * low - 8.0 * low * low)
+    a1 = tilt_amplitude_deg(rv)
     torsion = 4.0 * rv * np.cos(2 * np.pi * tt)
     tilt = a1 * (1.0 - np.sin(2 * np.pi * (2 * tt - 0.1)))
     a2 = 1.66 * rv

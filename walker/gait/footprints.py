@@ -12,7 +12,7 @@ Times are normalised cycle times of the foot (t = 0 at its heel strike); metres,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Mapping
 
@@ -59,7 +59,7 @@ TOE_OUT_RAD = np.deg2rad(7.0)
 HOLD_HEEL_MARGIN = 0.02
 
 #: Largest toe-up foot pitch at heel strike (clinical foot-floor angles at initial contact are 15-25 deg).
-HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(16.0)
+HEEL_STRIKE_PITCH_MAX_RAD = np.deg2rad(22.0)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -120,11 +120,13 @@ class Footprints:
         standing hold needs the heel down.
     heel_strike_toe_up_rad : (K,) toe-up pitch of the foot at heel strike: Boulic's hip - knee + ankle angle at
         t = 0, at most ``HEEL_STRIKE_PITCH_MAX_RAD``, faded by ``low_speed_amplitude`` at the heel strike's
-        speed (0 for a foot set down at rest).
+        speed (0 for a foot set down at rest); a walk's plan replaces it by the pitch that lands the ankle
+        near neutral (``stance.neutral_heel_strike_pitch``, through :meth:`with_heel_strike_pitch`).
     contact_m : (K, 3) floor point under the flat foot ellipsoid, {W} metres.
     heading : (K,) the footprint's heading (the foot's long axis, toes out), radians from Wx.
     toe_out_yaw_rad : the foot's heading less the walking direction: -TOE_OUT_RAD for the right foot, +TOE_OUT_RAD
         for the left (both turned outwards).
+    heel_strike_fade : (K,) the ``low_speed_amplitude`` factor of each heel strike's toe-up pitch.
     """
 
     side: str
@@ -136,6 +138,7 @@ class Footprints:
     contact_m: np.ndarray
     heading: np.ndarray
     toe_out_yaw_rad: float = 0.0
+    heel_strike_fade: np.ndarray | None = None
 
     @classmethod
     def plan(cls, side: str, progression: Progression, step_width_m: float, foot_roll: FootRoll,
@@ -150,7 +153,8 @@ class Footprints:
         t_toe_off = laws.stance_fraction
         ang = sagittal_angles(0.0, rv, t_toe_off)
         pitch = np.minimum(ang[..., 0] - ang[..., 1] + ang[..., 2], HEEL_STRIKE_PITCH_MAX_RAD)
-        pitch = pitch * low_speed_amplitude(progression.rv_at_phi(k + off))  # a foot set down at rest is flat
+        fade = low_speed_amplitude(progression.rv_at_phi(k + off))
+        pitch = pitch * fade  # a foot set down at rest is flat
         with np.errstate(divide="ignore"):
             lead = HEEL_OFF_LEAD / laws.rel_stride
         t_heel_off = np.clip(t_over_ankle(rv) + lead, T_FOOT_FLAT + MIN_FLAT_FOOT_T, 1.0 - t_toe_off)
@@ -171,7 +175,13 @@ class Footprints:
         contact[..., :2] = ankle - back * np.stack([np.cos(yaw), np.sin(yaw)], -1)
         return cls(side=side, first_cycle=int(cycles[0]), rv=_frozen(rv), t_toe_off=_frozen(t_toe_off),
                    t_heel_off=_frozen(t_heel_off), heel_strike_toe_up_rad=_frozen(pitch), contact_m=_frozen(contact),
-                   heading=_frozen(yaw), toe_out_yaw_rad=float(sgn * toe_out_rad))
+                   heading=_frozen(yaw), toe_out_yaw_rad=float(sgn * toe_out_rad),
+                   heel_strike_fade=_frozen(fade + 0 * k))
+
+    def with_heel_strike_pitch(self, pitch) -> "Footprints":
+        """These footprints with the toe-up heel-strike pitches ``pitch`` (K,) radians, faded by
+        ``low_speed_amplitude`` as at planning (kept: the fade factor of each stance)."""
+        return replace(self, heel_strike_toe_up_rad=_frozen(np.asarray(pitch) * self.heel_strike_fade))
 
     def _index(self, k) -> np.ndarray:
         i = np.asarray(k, dtype=np.float64).astype(np.int64) - self.first_cycle

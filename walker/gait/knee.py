@@ -16,17 +16,23 @@ import numpy as np
 from .._curves import smoothstep
 from .boulic import REGIME_C_RV
 
-__all__ = ["KNEE_MIN_FLEXION_RAD", "LOADING_END", "KNEE_TOE_OFF_RAD", "PUSH_OFF_SMOOTH_RAD", "stance_knee",
-           "push_off_knee"]
+__all__ = ["KNEE_MIN_FLEXION_RAD", "LOADING_END", "LOADING_ONSET_SLOPE", "loading_bump", "KNEE_TOE_OFF_RAD",
+           "PUSH_OFF_SMOOTH_RAD", "stance_knee", "push_off_knee"]
 
 #: Knee flexion of the leading stance leg at heel strike and after its loading response (norm 0-5 deg at
 #: initial contact; Boulic's knee: 3 deg).
 KNEE_MIN_FLEXION_RAD = np.deg2rad(5.0)
 
-#: Loading response: a sin^2 bump of this height over t in [0, LOADING_END] (peak 17 deg at 15 % with the
-#: minimum; norm 15-20 deg at 12-15 %).
+#: Loading response: a bump of this height over t in [0, LOADING_END] above the minimum (peak 17 deg at
+#: LOADING_PEAK * LOADING_END = 15 % of the cycle; norm 15-20 deg at 12-15 %).
 LOADING_KNEE_RAD = np.deg2rad(12.0)
 LOADING_END = 0.3
+LOADING_PEAK = 0.5
+#: The bump's slope at heel strike, in bump heights per unit t / LOADING_END (0.2 deg per % of the cycle at
+#: the base height): the knee flexes from initial contact on, so the swing knee reaches its minimum just
+#: before heel strike (norm <= 5 deg there) instead of extending into it. Steeper onsets rotate the shank
+#: over the heel so fast that the ankle no longer plantarflexes in loading response (norm -5 to -7 deg).
+LOADING_ONSET_SLOPE = 0.5
 
 #: Growth of the loading bump per unit u_c = (rv - 1.3) / 1.7 of Boulic's regime c. His knee grows by 22 u_c
 #: deg; the pelvis height is planned from this knee, and with 22 u_c the body stays so high in loading response
@@ -45,17 +51,32 @@ PUSH_OFF_CONCAVE_RV = (1.9, 2.3)
 PUSH_OFF_SMOOTH_RAD = np.deg2rad(2.0)
 
 
+def loading_bump(x) -> np.ndarray:
+    """The loading-response bump (0 .. 1) at x = t / LOADING_END: a C1 pair of cubics, from 0 with slope
+    LOADING_ONSET_SLOPE at x = 0 to its peak 1 at LOADING_PEAK and back to 0 with zero slope at x = 1; 0 after,
+    and the onset's tangent before 0 (the knee a landing leg approaches its heel strike with)."""
+    x = np.asarray(x, dtype=np.float64)
+    xp = LOADING_PEAK
+    rise = np.clip(x / xp, 0.0, 1.0)
+    fall = np.clip((x - xp) / (1.0 - xp), 0.0, 1.0)
+    # cubic Hermite (0, s xp) -> (1, 0) on the rise; smoothstep down on the fall
+    up = LOADING_ONSET_SLOPE * xp * (rise - 2 * rise ** 2 + rise ** 3) + (3 * rise ** 2 - 2 * rise ** 3)
+    down = 1.0 - (3 * fall ** 2 - 2 * fall ** 3)
+    return np.where(x < 0.0, LOADING_ONSET_SLOPE * x, np.where(x < xp, up, np.where(x < 1.0, down, 0.0)))
+
+
 def stance_knee(t, rv=1.3, amplitude=1.0) -> np.ndarray:
     """Knee flexion (radians) of the leading stance leg, from which the height of {B} is planned.
 
     KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump amplitude (LOADING_KNEE_RAD + u_c
-    LOADING_KNEE_GROWTH_RAD) sin^2(pi t / LOADING_END), u_c = (rv - 1.3) / 1.7 clipped at 0 (40 u_c deg: see
-    LOADING_KNEE_GROWTH_RAD), then the minimum again. C1 in t; t normalised cycle time, rv normalised speed
-    (1/s); ``amplitude`` (0-1) fades the bump near rest (``transitions.low_speed_amplitude``).
+    LOADING_KNEE_GROWTH_RAD) ``loading_bump(t / LOADING_END)``, u_c = (rv - 1.3) / 1.7 clipped at 0 (40 u_c
+    deg: see LOADING_KNEE_GROWTH_RAD), then the minimum again. C1 in t, and continued before heel strike (t < 0)
+    by its tangent there: the knee a landing leg reaches heel strike with; t normalised cycle time, rv
+    normalised speed (1/s); ``amplitude`` (0-1) fades the bump near rest (``transitions.low_speed_amplitude``).
     """
     t = np.asarray(t, dtype=np.float64)
     u_c = np.clip((np.asarray(rv, dtype=np.float64) - REGIME_C_RV[0]) / REGIME_C_RV[1], 0.0, None)
-    load = np.where((t > 0.0) & (t < LOADING_END), np.sin(np.pi * t / LOADING_END) ** 2, 0.0)
+    load = loading_bump(t / LOADING_END)
     return KNEE_MIN_FLEXION_RAD + amplitude * (LOADING_KNEE_RAD + LOADING_KNEE_GROWTH_RAD * u_c) * load
 
 

@@ -2,10 +2,10 @@
 
 {B} follows the path's centre line and heading, displaced by Boulic's lateral and fore/aft oscillations
 (``boulic.pelvis_translation``); the pelvic list is a roll of {B}. Boulic's torsion and list
-amplitudes are capped at the adult norms (``pelvic_rotations``). The three body joints (Section 3.1) are
-waist yaw = pelvic torsion, waist pitch = the trunk's forward tilt, and back yaw = thorax torsion - pelvic
-torsion (the thorax counter-rotates). The head cancels the trunk's rotations and looks along the path.
-The height of {B} is not Boulic's vertical law but is planned from the stance legs
+amplitudes are capped at the adult norms, his tilt centred on the standing posture (``pelvic_rotations``).
+The three body joints (Section 3.1) are waist yaw = pelvic torsion, waist pitch = the pelvic tilt, and back
+yaw = thorax torsion - pelvic torsion (the thorax counter-rotates). The head cancels the trunk's rotations
+and looks along the path. The height of {B} is not Boulic's vertical law but is planned from the stance legs
 (``pelvis_height``): a plan is built level (height 0) for that planner, then with the planned height.
 Metres and radians; {W} z up, the floor at z = 0.
 """
@@ -19,7 +19,7 @@ import numpy as np
 
 from .._curves import smooth_max0
 from .._geometry import pose, rot_x, rot_z
-from .boulic import pelvis_rotation, pelvis_translation, thorax_torsion
+from .boulic import pelvis_rotation, pelvis_translation, thorax_torsion, tilt_amplitude_deg
 from .progression import Progression
 
 __all__ = ["PelvisPlan", "head_joints", "pelvic_rotations", "PELVIC_TORSION_MAX_DEG", "PELVIC_LIST_MAX_DEG"]
@@ -40,9 +40,14 @@ def _soft_cap(x, cap):
 def pelvic_rotations(t, rv) -> np.ndarray:
     """Boulic's pelvis rotations (``boulic.pelvis_rotation``: torsion, tilt, list; radians (..., 3)) with the
     torsion amplitude 4 rv and the list peak 3.32 rv deg capped at PELVIC_TORSION_MAX_DEG and
-    PELVIC_LIST_MAX_DEG."""
+    PELVIC_LIST_MAX_DEG, and the tilt centred on the standing posture: his oscillation 2 A1 peak to peak
+    less its mean A1 (``boulic.tilt_amplitude_deg``). The transcriptions apply his law, mean included, to the
+    upper body's flexion on the pelvis; here it tilts the pelvis, and the pelvis of adults tilts anteriorly and
+    posteriorly about its standing tilt, over a total arc of 2-4 deg (Perry & Burnfield, *Gait Analysis*, 2nd ed.
+    2010, ch. 8), so that mean would add A1 to every hip flexion angle of the walk."""
     rv = np.asarray(rv, dtype=np.float64)
     rot = pelvis_rotation(t, rv)
+    rot[..., 1] -= np.deg2rad(tilt_amplitude_deg(rv))
     x_t, x_l = np.maximum(4.0 * rv, 1e-12), np.maximum(3.32 * rv, 1e-12)  # the amplitudes, degrees
     scale = np.stack(np.broadcast_arrays(_soft_cap(x_t, PELVIC_TORSION_MAX_DEG) / x_t, 1.0 + 0 * rv,
                                          _soft_cap(x_l, PELVIC_LIST_MAX_DEG) / x_l), -1)

@@ -159,8 +159,10 @@ class HeightPlanner:
             rv, t_toe_off, t_heel_off, _ = fp.timing(k)
             # the landing knee grows with the speed at the heel strike (a short first step lands softly)
             rv_hs = self.level.progression.rv_at_phi(k + PHASE_OFFSET[side])
-            knee = stance_knee(t, rv_hs, low_speed_amplitude(self.level.progression.rv_at_phi(phi)))
-            c_land = self.reach.hip_ceiling(hip, ankle, np.where(is_lead, knee, KNEE_MIN_FLEXION_RAD))
+            # the other leg approaches its heel strike at t = 1/2 with the landing knee's tangent there
+            knee = stance_knee(np.where(is_lead, t, t - 0.5), rv_hs,
+                               low_speed_amplitude(self.level.progression.rv_at_phi(phi)))
+            c_land = self.reach.hip_ceiling(hip, ankle, knee)
             land = np.where(is_lead, c_land, land)
             nxt = np.where(is_lead, nxt, c_land)
             sel = is_lead & (t >= LOADING_END)  # where the heel-rise construction is used

@@ -1,8 +1,9 @@
 """The Cartesian plan of one walk (Section 4.2): progression, the body frame {B} and both feet.
 
 Built in dependency order, each part frozen once made: the progression along the path; {B} level; the
-footprints and the rolling foot; the height of {B} planned from the stance legs on the level plan; {B}
-with that height; then each foot's stance and swing under it.
+footprints and the rolling foot, each heel strike's pitch set to land the ankle near neutral; the height of
+{B} planned from the stance legs on the level plan; {B} with that height; then each foot's stance and swing
+under it.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from .leg_reach import LegReach
 from .pelvis import PelvisPlan
 from .pelvis_height import HeightPlanner, plan_pelvis_height
 from .progression import Progression
-from .stance import Stance
+from .knee import KNEE_MIN_FLEXION_RAD
+from .stance import Stance, neutral_heel_strike_pitch
 from .swing import Swing
 from .transitions import SpeedEnvelope
 
@@ -32,6 +34,12 @@ __all__ = ["GaitPlan"]
 #: back to the previous and ahead to the next footprints).
 CYCLES_BEFORE = 3
 CYCLES_AFTER = 3
+
+
+def _neutral_heel_strikes(model, fp: Footprints, foot_roll, reach, level: PelvisPlan) -> Footprints:
+    """``fp`` with the heel-strike pitches that land the ankle at ``stance.HEEL_STRIKE_DORSIFLEXION_RAD``."""
+    return fp.with_heel_strike_pitch(
+        neutral_heel_strike_pitch(model, fp, foot_roll, reach, level, KNEE_MIN_FLEXION_RAD))
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,7 +73,10 @@ class GaitPlan:
         width = STEP_WIDTH_PER_M * model.height
         footprints = MappingProxyType({side: Footprints.plan(side, progression, width, foot_roll, cycles, holds=holds)
                                        for side in SIDES})
-        planner = HeightPlanner(model, PelvisPlan(progression), footprints, foot_roll, reach)
+        level = PelvisPlan(progression)
+        footprints = MappingProxyType({side: _neutral_heel_strikes(model, fp, foot_roll, reach, level)
+                                       for side, fp in footprints.items()})
+        planner = HeightPlanner(model, level, footprints, foot_roll, reach)
         height: Callable = plan_pelvis_height(planner, periodic=periodic, phi_end=steps / 2)
         pelvis = PelvisPlan(progression, height)
         feet = {}

@@ -24,17 +24,17 @@ from .._curves import bracketed_root, smooth_max0, smoothstep
 from ..body import HumanModel
 from ..dh import wrap_angle
 from .foot_roll import FootRoll, pivot_share
-from .footprints import PHASE_OFFSET, T_FOOT_FLAT, Footprints
+from .footprints import HEEL_STRIKE_PITCH_MAX_RAD, PHASE_OFFSET, T_FOOT_FLAT, Footprints
 from .knee import LOADING_END, PUSH_OFF_SMOOTH_RAD, push_off_knee
 from .leg_reach import LegReach
 from .pelvis import PelvisPlan
 
-__all__ = ["Stance", "heel_down_pose", "push_off_yaw", "PUSH_OFF_DORSIFLEXION_MAX_RAD",
-           "PUSH_OFF_PITCH_MAX_RAD", "BISECTIONS"]
+__all__ = ["Stance", "heel_down_pose", "push_off_yaw", "neutral_heel_strike_pitch", "leg_plane_dorsiflexion",
+           "HEEL_STRIKE_DORSIFLEXION_RAD", "PUSH_OFF_DORSIFLEXION_MAX_RAD", "PUSH_OFF_PITCH_MAX_RAD", "BISECTIONS"]
 
 #: Largest ankle dorsiflexion the planner gives a flat or push-off foot (normal range 20 deg, AAOS 1965):
 #: the heel rises at the latest there.
-PUSH_OFF_DORSIFLEXION_MAX_RAD = np.deg2rad(17.0)
+PUSH_OFF_DORSIFLEXION_MAX_RAD = np.deg2rad(18.0)
 
 #: The push-off foot pitches on by this many times its dorsiflexion's excess over the cap, this many times.
 DORSIFLEXION_GAIN = 2.0
@@ -42,6 +42,14 @@ DORSIFLEXION_STEPS = 2
 
 #: Largest push-off foot pitch (heel up): the ellipsoid foot nearly on its tip.
 PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
+
+#: Ankle dorsiflexion at heel strike, which sets the foot's toe-up pitch there (``neutral_heel_strike_pitch``):
+#: adults land with the ankle near neutral, 0 to a few degrees plantarflexed, and plantarflex 5-7 deg by foot flat
+#: (Perry & Burnfield 2010, ch. 6; Winter 2009).
+HEEL_STRIKE_DORSIFLEXION_RAD = np.deg2rad(-2.0)
+#: Least toe-up pitch at heel strike: a walking foot lands on its heel (so a short step, its shank near
+#: vertical, does not land flat; a foot set down at rest still does, ``Footprints.heel_strike_fade``).
+HEEL_STRIKE_PITCH_MIN_RAD = np.deg2rad(10.0)
 
 #: Bisection steps of the foot-pitch solves (82 deg / 2^16, 0.001 deg, then the last bracket's secant).
 BISECTIONS = 16
@@ -62,6 +70,46 @@ def push_off_yaw(footprint_heading, path_heading, t, t_heel_off, t_toe_off) -> n
     push-off progress u = (t - t_heel_off) / (t_toe_off - t_heel_off) in [0, 1]."""
     u = np.clip((t - t_heel_off) / (t_toe_off - t_heel_off), 0.0, 1.0)
     return footprint_heading + pivot_share(u) * wrap_angle(path_heading - footprint_heading)
+
+
+def leg_plane_dorsiflexion(model, foot_roll: FootRoll, reach: LegReach, T_F2W, hip, knee) -> np.ndarray:
+    """Ankle dorsiflexion (radians, 0 in quiet standing) of feet T_F2W (..., 4, 4) under hips (..., 3) with the
+    knee flexed by ``knee``, in the leg's own plane: thigh, shank and the ankle-toe line are coplanar in the
+    dual-elbow leg (theta4, theta5 parallel), so the shank makes the angle gamma - beta with the toe line,
+    gamma between the ankle-hip line and the toe line, beta between that line and the shank (law of cosines);
+    0 dorsiflexion at 90 deg + the foot slope."""
+    a = foot_roll.ankle_of(T_F2W)
+    toe = -np.einsum("...ij,j->...i", T_F2W[..., :3, :3], foot_roll.ankle_m)  # ankle -> toe tip
+    v = hip - a
+    d = np.linalg.norm(v, axis=-1)
+    cos_g = np.sum(v * toe, -1) / (d * np.linalg.norm(toe, axis=-1))
+    L1, L2 = reach.L1, reach.L2
+    d_k = reach.distance(knee)
+    cos_b = np.clip((L2 * L2 + d_k * d_k - L1 * L1) / (2 * L2 * d_k), -1.0, 1.0)
+    return 0.5 * np.pi + model.foot_slope - (np.arccos(np.clip(cos_g, -1.0, 1.0)) - np.arccos(cos_b))
+
+
+def neutral_heel_strike_pitch(model, footprints: Footprints, foot_roll: FootRoll, reach: LegReach,
+                              level: PelvisPlan, knee) -> np.ndarray:
+    """Toe-up foot pitch (radians, (K,)) at each heel strike of ``footprints`` that gives the ankle
+    HEEL_STRIKE_DORSIFLEXION_RAD when the leg reaches the heel-strike foot with the knee flexed by ``knee``
+    from the hip of the ``level`` plan at its height there (the height planner puts the hip exactly so);
+    between HEEL_STRIKE_PITCH_MIN_RAD and HEEL_STRIKE_PITCH_MAX_RAD."""
+    k = footprints.first_cycle + np.arange(len(footprints.rv), dtype=np.float64)
+    contact, heading = footprints.at(k)
+    T_B, q_body, _ = level.body(k + PHASE_OFFSET[footprints.side])
+    hip0 = reach.hip(model, footprints.side, T_B, q_body)
+
+    def excess(pitch):
+        # > 0 while the ankle is more plantarflexed than HEEL_STRIKE_DORSIFLEXION_RAD (decreasing in the pitch)
+        T = foot_roll.pose(contact, heading, -pitch)
+        a = foot_roll.ankle_of(T)
+        hip = hip0.copy()
+        hip[..., 2] = reach.hip_ceiling(hip0, a, knee) + hip0[..., 2]
+        return HEEL_STRIKE_DORSIFLEXION_RAD - leg_plane_dorsiflexion(model, foot_roll, reach, T, hip, knee)
+
+    return bracketed_root(excess, np.full_like(k, HEEL_STRIKE_PITCH_MIN_RAD),
+                          np.full_like(k, HEEL_STRIKE_PITCH_MAX_RAD), BISECTIONS)
 
 
 @dataclass(frozen=True, eq=False)

@@ -36,12 +36,6 @@ CYCLES_BEFORE = 3
 CYCLES_AFTER = 3
 
 
-def _neutral_heel_strikes(model, fp: Footprints, foot_roll, reach, level: PelvisPlan) -> Footprints:
-    """``fp`` with the heel-strike pitches that land the ankle at ``stance.HEEL_STRIKE_DORSIFLEXION_RAD``."""
-    return fp.with_heel_strike_pitch(
-        neutral_heel_strike_pitch(model, fp, foot_roll, reach, level, KNEE_MIN_FLEXION_RAD))
-
-
 @dataclass(frozen=True, eq=False)
 class GaitPlan:
     """Everything the limbs are solved from; build with :meth:`build`.
@@ -74,8 +68,9 @@ class GaitPlan:
         footprints = MappingProxyType({side: Footprints.plan(side, progression, width, foot_roll, cycles, holds=holds)
                                        for side in SIDES})
         level = PelvisPlan(progression)
-        footprints = MappingProxyType({side: _neutral_heel_strikes(model, fp, foot_roll, reach, level)
-                                       for side, fp in footprints.items()})
+        # each heel strike's pitch: the ankle lands near neutral (stance.HEEL_STRIKE_DORSIFLEXION_RAD)
+        pitch = neutral_heel_strike_pitch(model, footprints, foot_roll, reach, level, KNEE_MIN_FLEXION_RAD)
+        footprints = MappingProxyType({side: fp.with_heel_strike_pitch(pitch[side]) for side, fp in footprints.items()})
         planner = HeightPlanner(model, level, footprints, foot_roll, reach)
         height: Callable = plan_pelvis_height(planner, periodic=periodic, phi_end=steps / 2)
         pelvis = PelvisPlan(progression, height)

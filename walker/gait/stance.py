@@ -17,6 +17,7 @@ t is the foot's normalised cycle time since its heel strike, k its stance index;
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 
@@ -53,6 +54,9 @@ HEEL_STRIKE_PITCH_MIN_RAD = np.deg2rad(10.0)
 
 #: Bisection steps of the foot-pitch solves (82 deg / 2^16, 0.001 deg, then the last bracket's secant).
 BISECTIONS = 16
+#: Bisection steps of the heel-strike pitch solve: its residual is nearly linear over the 12 deg bracket, so
+#: the secant of the last of 6 bisections is within 1e-6 deg of the converged root.
+HEEL_STRIKE_BISECTIONS = 6
 
 
 def heel_down_pose(footprints: Footprints, foot_roll: FootRoll, k, t) -> np.ndarray:
@@ -89,16 +93,21 @@ def leg_plane_dorsiflexion(model, foot_roll: FootRoll, reach: LegReach, T_F2W, h
     return 0.5 * np.pi + model.foot_slope - (np.arccos(np.clip(cos_g, -1.0, 1.0)) - np.arccos(cos_b))
 
 
-def neutral_heel_strike_pitch(model, footprints: Footprints, foot_roll: FootRoll, reach: LegReach,
-                              level: PelvisPlan, knee) -> np.ndarray:
-    """Toe-up foot pitch (radians, (K,)) at each heel strike of ``footprints`` that gives the ankle
-    HEEL_STRIKE_DORSIFLEXION_RAD when the leg reaches the heel-strike foot with the knee flexed by ``knee``
-    from the hip of the ``level`` plan at its height there (the height planner puts the hip exactly so);
-    between HEEL_STRIKE_PITCH_MIN_RAD and HEEL_STRIKE_PITCH_MAX_RAD."""
-    k = footprints.first_cycle + np.arange(len(footprints.rv), dtype=np.float64)
-    contact, heading = footprints.at(k)
-    T_B, q_body, _ = level.body(k + PHASE_OFFSET[footprints.side])
-    hip0 = reach.hip(model, footprints.side, T_B, q_body)
+def neutral_heel_strike_pitch(model, footprints: Mapping[str, Footprints], foot_roll: FootRoll, reach: LegReach,
+                              level: PelvisPlan, knee) -> dict[str, np.ndarray]:
+    """Toe-up foot pitch (radians, (K,) per side) at each heel strike of ``footprints`` (side -> Footprints)
+    that gives the ankle HEEL_STRIKE_DORSIFLEXION_RAD when the leg reaches the heel-strike foot with the knee
+    flexed by ``knee`` from the hip of the ``level`` plan at its height there (the height planner puts the hip
+    exactly so); between HEEL_STRIKE_PITCH_MIN_RAD and HEEL_STRIKE_PITCH_MAX_RAD. Both sides in one solve."""
+    sides = list(footprints)
+    parts = []
+    for side in sides:
+        fp = footprints[side]
+        k = fp.first_cycle + np.arange(len(fp.rv), dtype=np.float64)
+        contact, heading = fp.at(k)
+        T_B, q_body, _ = level.body(k + PHASE_OFFSET[side])
+        parts.append((contact, heading, reach.hip(model, side, T_B, q_body)))
+    contact, heading, hip0 = (np.concatenate(x) for x in zip(*parts))
 
     def excess(pitch):
         # > 0 while the ankle is more plantarflexed than HEEL_STRIKE_DORSIFLEXION_RAD (decreasing in the pitch)
@@ -108,8 +117,10 @@ def neutral_heel_strike_pitch(model, footprints: Footprints, foot_roll: FootRoll
         hip[..., 2] = reach.hip_ceiling(hip0, a, knee) + hip0[..., 2]
         return HEEL_STRIKE_DORSIFLEXION_RAD - leg_plane_dorsiflexion(model, foot_roll, reach, T, hip, knee)
 
-    return bracketed_root(excess, np.full_like(k, HEEL_STRIKE_PITCH_MIN_RAD),
-                          np.full_like(k, HEEL_STRIKE_PITCH_MAX_RAD), BISECTIONS)
+    n = len(heading)
+    pitch = bracketed_root(excess, np.full(n, HEEL_STRIKE_PITCH_MIN_RAD), np.full(n, HEEL_STRIKE_PITCH_MAX_RAD),
+                           HEEL_STRIKE_BISECTIONS)
+    return dict(zip(sides, np.split(pitch, np.cumsum([len(footprints[s].rv) for s in sides])[:-1])))
 
 
 @dataclass(frozen=True, eq=False)

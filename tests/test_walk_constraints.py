@@ -105,10 +105,10 @@ def test_flat_stance_foot_does_not_slide(name):
 def test_no_branch_flips_joint_rates_and_accelerations_bounded(name):
     """Joint change per frame, across steps and at corners, stays below 13.5 rad/s and the finite-difference
     acceleration below 850 rad/s^2 (a branch flip at this sampling gives > 2e4 rad/s^2). Measured (SPS = 40,
-    all joints; ``python bench/gait.py --smoothness``): largest rate 13.3 rad/s (right_turn_150_17; 12.5 at
-    1.8 m/s, 8.9 at 1.3 m/s straight, at most 12.6 from or into standing) and largest acceleration 766 rad/s^2
-    (speed_change_185+standing; 471 at 1.3 m/s straight), all in the knees. The joint values themselves are continuous: differences are taken raw, so
-    a 2 pi wrap would fail."""
+    all joints; ``python bench/gait.py --smoothness``): largest rate 13.4 rad/s (right_turn_150_17; 11.9 at
+    1.8 m/s, 8.7 at 1.3 m/s straight, at most 12.2 from or into standing) and largest acceleration 767 rad/s^2
+    (speed_change_185+standing; 473 at 1.3 m/s straight), all in the knees. The joint values themselves are
+    continuous: differences are taken raw, so a 2 pi wrap would fail."""
     _, m = get(name)
     dt = np.diff(m.times)
     for key in walker.JOINT_GROUPS:
@@ -168,7 +168,7 @@ def test_trailing_knee_rises_monotonically_from_heel_off_to_the_swing_peak(name)
 @pytest.mark.parametrize("name", WALKS)
 def test_no_double_hump_in_push_off_on_any_walk(name):
     """As above on turns and speed changes, where the trailing foot pivots and the stride varies: at most
-    5 deg of fall (measured <= 3.7 deg, right_turn_150_17; from standing <= 3.6)."""
+    5 deg of fall (measured <= 3.8 deg, right_turn_150_17; from standing <= 3.6)."""
     worst, n = _push_off_hump_deg(get(name)[1])
     assert n >= 3
     assert worst <= 5.0
@@ -176,7 +176,7 @@ def test_no_double_hump_in_push_off_on_any_walk(name):
 
 def test_knee_rate_within_human_range_at_usual_speed():
     """Human knees peak at ~6-8 rad/s in walking; the planner's straight walk at 1.3 m/s, 1.75 m stays within
-    9 rad/s in both knees (measured 8.9)."""
+    9 rad/s in both knees (measured 8.7)."""
     _, m = get("straight_175_13")
     dt = np.diff(m.times)
     for side in ("right", "left"):

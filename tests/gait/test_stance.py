@@ -74,16 +74,16 @@ def _dorsiflexion_deg(model, m, side):
 
 @pytest.mark.parametrize("name", STRAIGHT)
 def test_push_off_dorsiflexion_stays_within_the_planners_cap(name):
-    """The heel rises at the latest where the ankle reaches the planner's 17 deg (measured on the leg joints:
-    at most 16.9 deg, at 1.8 m/s for a 1.5 m walker; with a 25 deg cap 17.6 deg). Peak dorsiflexion in adult walking
-    is about 10-15 deg in terminal stance (Perry & Burnfield 2010)."""
+    """The heel rises at the latest where the ankle reaches the planner's cap, PUSH_OFF_DORSIFLEXION_MAX_RAD =
+    18 deg (measured on the leg joints: at most 16.4 deg, at 1.8 m/s for a 1.5 m walker). Peak dorsiflexion in
+    adult walking is about 10-15 deg in terminal stance (Perry & Burnfield 2010)."""
     height, speed, steps, _ = CONSTRAINT_WALKS[name]
     model = walker.HumanModel(height)
     m = walker.walk(model, speed, steps, 40)
     for side in ("right", "left"):
         push = m.phase[side] == 2
         assert push.sum() > 10
-        assert _dorsiflexion_deg(model, m, side)[push].max() <= 17.0 + 0.1
+        assert _dorsiflexion_deg(model, m, side)[push].max() <= np.rad2deg(PUSH_OFF_DORSIFLEXION_MAX_RAD) + 0.1
 
 
 def test_the_dorsiflexion_cap_lies_inside_the_ankles_normal_range():

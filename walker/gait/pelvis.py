@@ -40,11 +40,11 @@ def _soft_cap(x, cap):
 def pelvic_rotations(t, rv) -> np.ndarray:
     """Boulic's pelvis rotations (``boulic.pelvis_rotation``: torsion, tilt, list; radians (..., 3)) with the
     torsion amplitude 4 rv and the list peak 3.32 rv deg capped at PELVIC_TORSION_MAX_DEG and
-    PELVIC_LIST_MAX_DEG, and the tilt centred on the standing posture: his oscillation 2 A1 peak to peak
-    less its mean A1 (``boulic.tilt_amplitude_deg``). The transcriptions apply his law, mean included, to the
-    upper body's flexion on the pelvis; here it tilts the pelvis, and the pelvis of adults tilts anteriorly and
-    posteriorly about its standing tilt, over a total arc of 2-4 deg (Perry & Burnfield, *Gait Analysis*, 2nd ed.
-    2010, ch. 8), so that mean would add A1 to every hip flexion angle of the walk."""
+    PELVIC_LIST_MAX_DEG, and the tilt centred on the standing posture: his oscillation, 2 A1 peak to peak (the
+    adult tilt range is about 3-5 deg, twice per cycle; Perry & Burnfield 2010, Kadaba et al. 1990), less its
+    mean A1 (``boulic.tilt_amplitude_deg``). The transcriptions apply his law, mean included, to the upper
+    body's flexion on the pelvis; here the waist joint tilts the pelvis with everything above it, and the mean
+    would be a constant 2 deg forward lean of the pelvis, added to every hip flexion angle of the walk."""
     rv = np.asarray(rv, dtype=np.float64)
     rot = pelvis_rotation(t, rv)
     rot[..., 1] -= np.deg2rad(tilt_amplitude_deg(rv))

@@ -12,7 +12,7 @@ from walker.gait.plan import GaitPlan
 from walker import clinical
 from walker.gait.footprints import HEEL_STRIKE_PITCH_MAX_RAD
 from walker.gait.stance import (HEEL_STRIKE_DORSIFLEXION_RAD, HEEL_STRIKE_PITCH_MIN_RAD, PUSH_OFF_DORSIFLEXION_MAX_RAD,
-                                PUSH_OFF_PITCH_MAX_RAD, heel_down_pose)
+                                PUSH_OFF_PITCH_MAX_RAD, heel_down_pose, leg_plane_dorsiflexion)
 from walker.testing import CONSTRAINT_WALKS
 
 STRAIGHT = [name for name, w in CONSTRAINT_WALKS.items() if w[3] is None]
@@ -115,3 +115,26 @@ def test_the_foot_lands_with_the_ankle_near_neutral(height, speed):
         else:
             assert pitch == pytest.approx(HEEL_STRIKE_PITCH_MIN_RAD)
             assert np.all((at_hs >= target) & (at_hs <= target + 1.0))
+
+
+def test_leg_plane_dorsiflexion_is_the_shanks_lean_over_the_flat_foot():
+    """0 in quiet standing (the hip straight above the ankle of a flat foot, the leg extended); with the shank
+    leaning forward by s over the same foot and the knee flexed by k (the thigh leaning s - k), the
+    dorsiflexion is s, whatever k: the law of cosines recovers the shank from the hip-ankle distance."""
+    from walker._geometry import pose, rot_z
+    from walker.gait.foot_roll import FootRoll
+    from walker.gait.leg_reach import LegReach
+    model = walker.HumanModel(1.75)
+    roll, reach = FootRoll.of_model(model), LegReach.of_model(model)
+    heading = 0.3
+    T = pose(rot_z(heading), np.array([0.2, -0.1, 0.0]))  # a flat foot
+    ankle = roll.ankle_of(T)
+
+    def up(lean):  # unit vector leaning forward (along the heading) by lean radians from the vertical
+        return np.array([np.sin(lean) * np.cos(heading), np.sin(lean) * np.sin(heading), np.cos(lean)])
+
+    for shank_deg, knee_deg in ((0.0, 0.0), (5.0, 0.0), (-8.0, 0.0), (10.0, 30.0), (-4.0, 12.0)):
+        s, k = np.deg2rad(shank_deg), np.deg2rad(knee_deg)
+        hip = ankle + reach.L2 * up(s) + reach.L1 * up(s - k)
+        got = np.rad2deg(leg_plane_dorsiflexion(model, roll, reach, T, hip))
+        assert got == pytest.approx(shank_deg, abs=1e-6)

@@ -126,7 +126,7 @@ class Footprints:
     heading : (K,) the footprint's heading (the foot's long axis, toes out), radians from Wx.
     toe_out_yaw_rad : the foot's heading less the walking direction: -TOE_OUT_RAD for the right foot, +TOE_OUT_RAD
         for the left (both turned outwards).
-    heel_strike_fade : (K,) the ``low_speed_amplitude`` factor of each heel strike's toe-up pitch.
+    heel_strike_fade : (K,) the ``low_speed_amplitude`` factor of each heel strike's toe-up pitch (None: 1).
     """
 
     side: str
@@ -181,7 +181,8 @@ class Footprints:
     def with_heel_strike_pitch(self, pitch) -> "Footprints":
         """These footprints with the toe-up heel-strike pitches ``pitch`` (K,) radians, faded by
         ``low_speed_amplitude`` as at planning (kept: the fade factor of each stance)."""
-        return replace(self, heel_strike_toe_up_rad=_frozen(np.asarray(pitch) * self.heel_strike_fade))
+        fade = 1.0 if self.heel_strike_fade is None else self.heel_strike_fade
+        return replace(self, heel_strike_toe_up_rad=_frozen(np.asarray(pitch) * fade))
 
     def _index(self, k) -> np.ndarray:
         i = np.asarray(k, dtype=np.float64).astype(np.int64) - self.first_cycle

@@ -10,8 +10,9 @@ model's stance knees bent 30-40 deg, so the height is planned from what the legs
    ``knee.push_off_knee`` and the ankle dorsiflexed by ``HEEL_RISE_DORSIFLEXION_RAD`` (a ramp), which keeps
    the body up in terminal stance (``heel_rise``; it only ever raises the height);
 3. from ``BRIDGE_START`` a cubic Hermite bridge joins it, value and slope, to the next leading leg's heel
-   strike with the knee at ``KNEE_MIN_FLEXION_RAD`` (``next``), so the height is C1 across heel strikes and
-   the landing knee starts at 5 deg without a jump in rate;
+   strike with the knee at ``KNEE_MIN_FLEXION_RAD`` approaching on the tangent of ``knee.stance_knee``
+   (``next``), so the height is C1 across heel strikes and the landing knee starts at 5 deg without a jump
+   in rate;
 4. on long strides a soft cap lowers the body in double support where the trailing leg, on its toe at
    ``CAP_PITCH_RAD``, could not keep the concave form of its knee target (``cap``; concave, so that the cap
    is flat at toe off and the trailing knee flexes earlier where the stride is long).
@@ -31,7 +32,7 @@ from .._curves import bracketed_root, cubic_hermite, grid_interpolant, smooth_ma
 from ..body import HumanModel
 from .foot_roll import FootRoll
 from .footprints import PHASE_OFFSET, Footprints
-from .knee import KNEE_MIN_FLEXION_RAD, LOADING_END, push_off_knee, stance_knee
+from .knee import LOADING_END, push_off_knee, stance_knee
 from .leg_reach import LegReach
 from .pelvis import PelvisPlan
 from .stance import BISECTIONS, PUSH_OFF_PITCH_MAX_RAD, heel_down_pose, push_off_yaw
@@ -140,7 +141,8 @@ class HeightPlanner:
         where it does not apply (and everywhere without ``with_cap``).
 
         - land: the leading leg reaches its stance foot (heel strike roll, then flat) with the knee of
-          ``stance_knee``; next: the other leg reaches its heel-strike foot pose with KNEE_MIN_FLEXION_RAD;
+          ``stance_knee``; next: the other leg reaches its heel-strike foot pose with the knee of ``stance_knee``
+          before its heel strike (KNEE_MIN_FLEXION_RAD there, on the landing knee's tangent);
         - heel_rise: the leading leg, heel up in its push-off, has the knee of ``push_off_knee`` and the ankle
           dorsiflexion of HEEL_RISE_DORSIFLEXION_RAD (its foot pitch solved so its hip is where the plan puts it);
         - cap: each leg in its own push-off, continued after its toe off (:meth:`_cap`).

@@ -76,20 +76,19 @@ def push_off_yaw(footprint_heading, path_heading, t, t_heel_off, t_toe_off) -> n
     return footprint_heading + pivot_share(u) * wrap_angle(path_heading - footprint_heading)
 
 
-def leg_plane_dorsiflexion(model, foot_roll: FootRoll, reach: LegReach, T_F2W, hip, knee) -> np.ndarray:
-    """Ankle dorsiflexion (radians, 0 in quiet standing) of feet T_F2W (..., 4, 4) under hips (..., 3) with the
-    knee flexed by ``knee``, in the leg's own plane: thigh, shank and the ankle-toe line are coplanar in the
-    dual-elbow leg (theta4, theta5 parallel), so the shank makes the angle gamma - beta with the toe line,
-    gamma between the ankle-hip line and the toe line, beta between that line and the shank (law of cosines);
-    0 dorsiflexion at 90 deg + the foot slope."""
+def leg_plane_dorsiflexion(model, foot_roll: FootRoll, reach: LegReach, T_F2W, hip) -> np.ndarray:
+    """Ankle dorsiflexion (radians, 0 in quiet standing) of feet T_F2W (..., 4, 4) reached from hips (..., 3), in
+    the leg's own plane: thigh, shank and the ankle-toe line are coplanar in the dual-elbow leg (theta4, theta5
+    parallel), so the shank makes the angle gamma - beta with the toe line, gamma between the ankle-hip line and
+    the toe line, beta between that line and the shank (law of cosines on the hip-ankle distance); 0
+    dorsiflexion at 90 deg + the foot slope."""
     a = foot_roll.ankle_of(T_F2W)
     toe = -np.einsum("...ij,j->...i", T_F2W[..., :3, :3], foot_roll.ankle_m)  # ankle -> toe tip
     v = hip - a
     d = np.linalg.norm(v, axis=-1)
     cos_g = np.sum(v * toe, -1) / (d * np.linalg.norm(toe, axis=-1))
     L1, L2 = reach.L1, reach.L2
-    d_k = reach.distance(knee)
-    cos_b = np.clip((L2 * L2 + d_k * d_k - L1 * L1) / (2 * L2 * d_k), -1.0, 1.0)
+    cos_b = np.clip((L2 * L2 + d * d - L1 * L1) / (2 * L2 * d), -1.0, 1.0)
     return 0.5 * np.pi + model.foot_slope - (np.arccos(np.clip(cos_g, -1.0, 1.0)) - np.arccos(cos_b))
 
 
@@ -115,7 +114,7 @@ def neutral_heel_strike_pitch(model, footprints: Mapping[str, Footprints], foot_
         a = foot_roll.ankle_of(T)
         hip = hip0.copy()
         hip[..., 2] = reach.hip_ceiling(hip0, a, knee) + hip0[..., 2]
-        return HEEL_STRIKE_DORSIFLEXION_RAD - leg_plane_dorsiflexion(model, foot_roll, reach, T, hip, knee)
+        return HEEL_STRIKE_DORSIFLEXION_RAD - leg_plane_dorsiflexion(model, foot_roll, reach, T, hip)
 
     n = len(heading)
     pitch = bracketed_root(excess, np.full(n, HEEL_STRIKE_PITCH_MIN_RAD), np.full(n, HEEL_STRIKE_PITCH_MAX_RAD),
@@ -176,19 +175,9 @@ class Stance:
             return (np.linalg.norm(ankle(pitch), axis=-1) - d_goal) / (self.reach.L1 + self.reach.L2)
 
         def dorsiflexion_excess(pitch):
-            # the ankle's dorsiflexion beyond PUSH_OFF_DORSIFLEXION_MAX_RAD, in the leg's plane: thigh, shank
-            # and the ankle-toe line are coplanar in the dual-elbow leg (theta4, theta5 parallel), so the
-            # shank makes the angle gamma - beta with the toe line, gamma between the ankle-hip line and the
-            # toe line, beta between that line and the shank; 0 dorsiflexion at 90 deg + the foot slope
+            # the ankle's dorsiflexion beyond PUSH_OFF_DORSIFLEXION_MAX_RAD, in the leg's plane
             T = self.foot_roll.pose(contact, heading, pitch, yaw)
-            a = self.foot_roll.ankle_of(T)
-            toe = -np.einsum("...ij,j->...i", T[..., :3, :3], self.foot_roll.ankle_m)  # ankle -> toe tip
-            v = hip - a
-            d = np.linalg.norm(v, axis=-1)
-            cos_g = np.sum(v * toe, -1) / (d * np.linalg.norm(toe, axis=-1))
-            L1, L2 = self.reach.L1, self.reach.L2
-            cos_b = np.clip((L2 * L2 + d * d - L1 * L1) / (2 * L2 * d), -1.0, 1.0)
-            dorsi = 0.5 * np.pi + self.model.foot_slope - (np.arccos(np.clip(cos_g, -1.0, 1.0)) - np.arccos(cos_b))
+            dorsi = leg_plane_dorsiflexion(self.model, self.foot_roll, self.reach, T, hip)
             return dorsi - PUSH_OFF_DORSIFLEXION_MAX_RAD
 
         zero = np.zeros_like(t)

@@ -8,6 +8,7 @@ from walker.gait.knee import KNEE_MIN_FLEXION_RAD
 from walker.gait.plan import GaitPlan
 from walker.gait.pelvis import PelvisPlan
 from walker.gait.pelvis_height import CAP_RV, HeightPlanner
+from walker.gait.walk import _envelope
 
 
 @pytest.fixture(scope="module", params=[(1.75, 1.3), (1.5, 1.8)], ids=["175_13", "150_18"])
@@ -58,3 +59,31 @@ def test_the_trailing_cap_only_acts_on_long_strides():
     np.testing.assert_array_equal(cap_w, 0.0)
     *_, cap, cap_w = _planner(1.5, 1.8).step_heights(j, t)
     assert cap_w.max() > 0.9 and np.isfinite(cap[t < 0.1]).all()
+
+
+def _planner_of(plan):
+    st = plan.feet["right"].stance
+    footprints = {side: plan.feet[side].stance.footprints for side in plan.feet}
+    return HeightPlanner(plan.model, PelvisPlan(plan.progression), footprints, st.foot_roll, st.reach)
+
+
+@pytest.mark.parametrize("ends", ["steady", "standing"])
+def test_the_planned_heights_are_c1_across_heel_strikes(ends):
+    """The planner's own heights (before the grid interpolant, which is C1 whatever it is given): at every heel
+    strike the bridge arrives with the slope the landing leg leaves with, because the other leg approaches its
+    heel strike on the landing knee's tangent (``knee.stance_knee`` before t = 0). A landing knee held at its
+    minimum before heel strike instead kinks the height by 0.008 m per cycle at 1.3 m/s (measured: < 4e-4,
+    the finite differences' error). On corners from and into standing, and straight in steady gait."""
+    model = walker.HumanModel(1.75)
+    if ends == "steady":
+        path, steps, env = walker.Path.straight(), 6, None
+    else:
+        path = walker.Path([[0, 0], [3, 0], [5, 2], [5, 6]], 1.3)
+        steps = max(10, walker.gait.min_steps(model, 1.3, path, start="standing", stop="standing"))
+        env = _envelope(model, 1.3, path, steps, "standing", "standing")
+    plan = GaitPlan.build(model, path, 1.3, steps, periodic=env is None, envelope=env)
+    heights = _planner_of(plan).heights
+    phi, e = np.arange(1, steps) / 2, 1e-6
+    left = (heights(phi) - heights(phi - e)) / e
+    right = (heights(phi + e) - heights(phi)) / e
+    np.testing.assert_allclose(left, right, atol=2e-3)

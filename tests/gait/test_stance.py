@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 
 import walker
-from walker._geometry import lowest_point_z
-from walker.dh import wrap_angle
-from walker.gait.footprints import T_FOOT_FLAT
-from walker.gait.knee import PUSH_OFF_SMOOTH_RAD, push_off_knee
-from walker.gait.plan import GaitPlan
 from walker import clinical
-from walker.gait.footprints import HEEL_STRIKE_PITCH_MAX_RAD
+from walker._geometry import lowest_point_z, pose, rot_z
+from walker.dh import wrap_angle
+from walker.gait.foot_roll import FootRoll
+from walker.gait.footprints import HEEL_STRIKE_PITCH_MAX_RAD, T_FOOT_FLAT
+from walker.gait.knee import PUSH_OFF_SMOOTH_RAD, push_off_knee
+from walker.gait.leg_reach import LegReach
+from walker.gait.plan import GaitPlan
 from walker.gait.stance import (HEEL_STRIKE_DORSIFLEXION_RAD, HEEL_STRIKE_PITCH_MIN_RAD, PUSH_OFF_DORSIFLEXION_MAX_RAD,
                                 PUSH_OFF_PITCH_MAX_RAD, heel_down_pose, leg_plane_dorsiflexion)
 from walker.testing import CONSTRAINT_WALKS
@@ -99,7 +100,7 @@ def test_the_dorsiflexion_cap_lies_inside_the_ankles_normal_range():
 def test_the_foot_lands_with_the_ankle_near_neutral(height, speed):
     """The heel-strike pitch is solved so the ankle lands at HEEL_STRIKE_DORSIFLEXION_RAD (-2 deg; adult norm
     about 0 at initial contact): measured as the clinical ankle angle of the Motion (3-D, Plug-in Gait) at every
-    heel strike of both feet, within 0.1 deg where the pitch is inside its bounds; where the least pitch binds
+    heel strike of both feet in steady gait, within 0.1 deg where the pitch is inside its bounds; where the least pitch binds
     (a short slow step, its shank near vertical) the ankle is dorsiflexed by less than 1 deg more."""
     model = walker.HumanModel(height)
     m = walker.walk(model, speed, 6, 40)
@@ -121,9 +122,6 @@ def test_leg_plane_dorsiflexion_is_the_shanks_lean_over_the_flat_foot():
     """0 in quiet standing (the hip straight above the ankle of a flat foot, the leg extended); with the shank
     leaning forward by s over the same foot and the knee flexed by k (the thigh leaning s - k), the
     dorsiflexion is s, whatever k: the law of cosines recovers the shank from the hip-ankle distance."""
-    from walker._geometry import pose, rot_z
-    from walker.gait.foot_roll import FootRoll
-    from walker.gait.leg_reach import LegReach
     model = walker.HumanModel(1.75)
     roll, reach = FootRoll.of_model(model), LegReach.of_model(model)
     heading = 0.3

@@ -71,8 +71,9 @@ def stance_knee(t, rv=1.3, amplitude=1.0) -> np.ndarray:
     KNEE_MIN_FLEXION_RAD at heel strike, plus a loading-response bump amplitude (LOADING_KNEE_RAD + u_c
     LOADING_KNEE_GROWTH_RAD) ``loading_bump(t / LOADING_END)``, u_c = (rv - 1.3) / 1.7 clipped at 0 (40 u_c
     deg: see LOADING_KNEE_GROWTH_RAD), then the minimum again. C1 in t, and continued before heel strike (t < 0)
-    by its tangent there: the knee a landing leg reaches heel strike with; t normalised cycle time, rv
-    normalised speed (1/s); ``amplitude`` (0-1) fades the bump near rest (``transitions.low_speed_amplitude``).
+    by its tangent there: the knee a landing leg reaches heel strike with (meant for the approach, t > -0.1;
+    further back the tangent runs below zero flexion); t normalised cycle time, rv normalised speed (1/s);
+    ``amplitude`` (0-1) fades the bump near rest (``transitions.low_speed_amplitude``).
     """
     t = np.asarray(t, dtype=np.float64)
     u_c = np.clip((np.asarray(rv, dtype=np.float64) - REGIME_C_RV[0]) / REGIME_C_RV[1], 0.0, None)

@@ -142,7 +142,8 @@ class HeightPlanner:
 
         - land: the leading leg reaches its stance foot (heel strike roll, then flat) with the knee of
           ``stance_knee``; next: the other leg reaches its heel-strike foot pose with the knee of ``stance_knee``
-          before its heel strike (KNEE_MIN_FLEXION_RAD there, on the landing knee's tangent);
+          before its heel strike (KNEE_MIN_FLEXION_RAD there, on the landing knee's tangent; only its value
+          and slope at t = 1/2 are used, by the bridge);
         - heel_rise: the leading leg, heel up in its push-off, has the knee of ``push_off_knee`` and the ankle
           dorsiflexion of HEEL_RISE_DORSIFLEXION_RAD (its foot pitch solved so its hip is where the plan puts it);
         - cap: each leg in its own push-off, continued after its toe off (:meth:`_cap`).

@@ -19,11 +19,11 @@ from ..path import Path
 from .feet import FootTrack
 from .foot_roll import FootRoll
 from .footprints import STEP_WIDTH_PER_M, Footprints
+from .knee import KNEE_MIN_FLEXION_RAD
 from .leg_reach import LegReach
 from .pelvis import PelvisPlan
 from .pelvis_height import HeightPlanner, plan_pelvis_height
 from .progression import Progression
-from .knee import KNEE_MIN_FLEXION_RAD
 from .stance import Stance, neutral_heel_strike_pitch
 from .swing import Swing
 from .transitions import SpeedEnvelope

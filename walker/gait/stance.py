@@ -46,7 +46,8 @@ PUSH_OFF_PITCH_MAX_RAD = np.deg2rad(82.0)
 
 #: Ankle dorsiflexion at heel strike, which sets the foot's toe-up pitch there (``neutral_heel_strike_pitch``):
 #: adults land with the ankle near neutral, 0 to a few degrees plantarflexed, and plantarflex 5-7 deg by foot flat
-#: (Perry & Burnfield 2010, ch. 6; Winter 2009).
+#: (Perry & Burnfield 2010; Winter 2009). In the speed ramps from and into standing the solved pitch is scaled
+#: by ``Footprints.heel_strike_fade`` (a foot set down at rest is flat), so those steps land more dorsiflexed.
 HEEL_STRIKE_DORSIFLEXION_RAD = np.deg2rad(-2.0)
 #: Least toe-up pitch at heel strike: a walking foot lands on its heel (so a short step, its shank near
 #: vertical, does not land flat; a foot set down at rest still does, ``Footprints.heel_strike_fade``).
@@ -55,7 +56,7 @@ HEEL_STRIKE_PITCH_MIN_RAD = np.deg2rad(10.0)
 #: Bisection steps of the foot-pitch solves (82 deg / 2^16, 0.001 deg, then the last bracket's secant).
 BISECTIONS = 16
 #: Bisection steps of the heel-strike pitch solve: its residual is nearly linear over the 12 deg bracket, so
-#: the secant of the last of 6 bisections is within 1e-6 deg of the converged root.
+#: the secant of the last of 6 bisections is within 1e-5 deg of the converged root.
 HEEL_STRIKE_BISECTIONS = 6
 
 

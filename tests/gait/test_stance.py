@@ -100,8 +100,9 @@ def test_the_dorsiflexion_cap_lies_inside_the_ankles_normal_range():
 def test_the_foot_lands_with_the_ankle_near_neutral(height, speed):
     """The heel-strike pitch is solved so the ankle lands at HEEL_STRIKE_DORSIFLEXION_RAD (-2 deg; adult norm
     about 0 at initial contact): measured as the clinical ankle angle of the Motion (3-D, Plug-in Gait) at every
-    heel strike of both feet in steady gait, within 0.1 deg where the pitch is inside its bounds; where the least pitch binds
-    (a short slow step, its shank near vertical) the ankle is dorsiflexed by less than 1 deg more."""
+    heel strike of both feet in steady gait, within 0.1 deg where the pitch is inside its bounds; where the
+    least pitch binds (a short slow step, its shank near vertical) the ankle is dorsiflexed by less than 1 deg
+    more."""
     model = walker.HumanModel(height)
     m = walker.walk(model, speed, 6, 40)
     a, ev = clinical.angles(m), clinical.events(m)

@@ -59,7 +59,7 @@ def _srgb8(x: np.ndarray) -> np.ndarray:
 @functools.cache
 def _half_to_srgb8() -> np.ndarray:
     """``_srgb8`` of every float16 value, indexed by its bit pattern (65,536 bytes, read-only)."""
-    table = _srgb8(np.arange(1 << 16, dtype=np.uint16).view(np.float16).astype(np.float32))
+    table = _srgb8(_half_to_float32())
     table.flags.writeable = False
     return table
 
